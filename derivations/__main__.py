@@ -1,0 +1,120 @@
+"""``python -m derivations [OUT]``: derive every variant and write the kernels into OUT.
+
+Writes (byte-identical on every run with the pinned SymPy/CasADi):
+  kneestab_kernels.c   all kernels in one translation unit (one compiler call)
+  <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
+  <variant>.json       inputs, outputs, parameters (defaults, units, sources), LaTeX
+  <variant>.tex        the analytical conditions as a LaTeX document
+  manifest.json        SHA-256 of derivation sources and artefacts, tool versions
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from . import latex
+from .to_casadi import casadi_function
+from .variant import SAMPLE_INPUTS, all_variants
+
+ROOT = Path(__file__).resolve().parent
+KERNELS_C = "kneestab_kernels.c"
+PINNED = {"sympy": "1.14.0", "casadi": "3.8.2"}
+
+
+def _write(path: Path, data: bytes) -> None:
+    """Atomic write: a half-written artefact never replaces a good one."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+class Clock:
+    def __init__(self):
+        self.t0 = self.t = time.perf_counter()
+
+    def step(self, what: str) -> None:
+        now = time.perf_counter()
+        print(f"  {now - self.t:6.2f} s  {what}", flush=True)
+        self.t = now
+
+
+def metadata(variant, prepare_fn, sample_fn, conds) -> dict:
+    return {
+        "variant": variant.name, "knee": variant.knee, "flexor": variant.flexor_name,
+        "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
+                        "description": p.description, "source": p.source,
+                        "positive": p.positive} for p in variant.parameters],
+        "prepare": {"function": prepare_fn.name(), "derived": variant.derived_names,
+                    "range": ["X_min", "X_max"], "constraints": variant.constraint_messages,
+                    "n_out": prepare_fn.numel_out(0)},
+        "sample": {"function": sample_fn.name(), "inputs": SAMPLE_INPUTS,
+                   "outputs": variant.sample.output_names, "n_out": sample_fn.numel_out(0),
+                   "n_instructions": sample_fn.n_instructions()},
+        "coordinate": variant.geometry.coordinate_name,
+        "latex": conds,
+    }
+
+
+def derive(out: Path) -> dict:
+    for lib, version in PINNED.items():
+        have = {"sympy": sp.__version__, "casadi": ca.__version__}[lib]
+        if have != version:
+            raise SystemExit(f"make derive needs {lib}=={version} (found {have}): "
+                             "generated files would not be reproducible")
+    out.mkdir(parents=True, exist_ok=True)
+    clock = Clock()
+    print(f"deriving into {out}")
+    artefacts: dict[str, bytes] = {}
+    functions = []
+    for variant in all_variants():
+        clock.step(f"{variant.name}: SymPy derivation (geometry, muscles, S, B, a1, a2, "
+                   f"activations, eigenvalues)")
+        prepare_fn, sample_fn = casadi_function(variant.prepare), casadi_function(variant.sample)
+        clock.step(f"{variant.name}: SymPy -> CasADi SX ({sample_fn.n_instructions()} "
+                   f"instructions per sample)")
+        conds = latex.conditions(variant)
+        artefacts[f"{variant.name}.tex"] = latex.document(variant, conds).encode()
+        artefacts[f"{variant.name}.json"] = (json.dumps(
+            metadata(variant, prepare_fn, sample_fn, conds), indent=1) + "\n").encode()
+        clock.step(f"{variant.name}: LaTeX and metadata")
+        for fn in (prepare_fn, sample_fn):
+            artefacts[f"{fn.name()}.casadi"] = fn.serialize().encode()
+            functions.append(fn)
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(KERNELS_C, {"with_header": False})
+        for fn in functions:
+            gen.add(fn)
+        gen.generate(tmp + os.sep)
+        artefacts[KERNELS_C] = Path(tmp, KERNELS_C).read_bytes()
+    clock.step(f"C code generation ({len(functions)} functions in {KERNELS_C})")
+    for name, data in sorted(artefacts.items()):
+        _write(out / name, data)
+    sources = sorted(p for p in ROOT.rglob("*.py") if "__pycache__" not in p.parts)
+    manifest = {
+        "versions": {"sympy": sp.__version__, "casadi": ca.__version__,
+                     "python": platform.python_version()},
+        "sources": {str(p.relative_to(ROOT.parent)): _sha(p.read_bytes()) for p in sources},
+        "artefacts": {name: _sha(data) for name, data in sorted(artefacts.items())},
+    }
+    _write(out / "manifest.json", (json.dumps(manifest, indent=1) + "\n").encode())
+    clock.step("wrote artefacts and manifest.json")
+    print(f"done in {time.perf_counter() - clock.t0:.1f} s")
+    return manifest
+
+
+if __name__ == "__main__":
+    derive(Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT.parent / "generated")

@@ -1,0 +1,148 @@
+"""Hinge knee with a point patella (Sust et al. 1997; MODEL.md §3.1; paper Fig. 1, Eq. 3-4).
+
+Femur frame: knee centre K at the origin, x anterior, y proximal, hip H = (0, lo).
+The knee angle alpha is pi for the straight leg; the shank points along
+(-sin alpha, cos alpha), so flexion moves the ankle posteriorly.
+
+The knee coordinate is the patella angle beta, the angle between PK and each tendon
+(frictionless pulley: equal angles on both sides). From the triangles OKP and TKP,
+alpha(beta) = 2 beta + asin(r/ko sin beta) + asin(r/ku sin beta); beta(alpha) has no closed
+form, so the kernel inverts it by Newton in alpha (better conditioned than X near the
+straight leg, where dX/dalpha -> 0).
+"""
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+
+from ..parameters import KNEEEXT, Parameter
+from ..program import Program
+
+NAME = "hinge"
+PARAMETERS = [
+    Parameter("lo", 0.43, "m", "thigh length, hip to knee centre", KNEEEXT, r"l_o"),
+    Parameter("lu", 0.43, "m", "shank length, knee centre to ankle", KNEEEXT, r"l_u"),
+    Parameter("ko", 0.43, "m", "knee centre to the extensor origin along the thigh axis",
+              KNEEEXT, r"k_o"),
+    Parameter("ku", 0.08, "m", "knee centre to the patellar-tendon insertion along the shank",
+              KNEEEXT, r"k_u"),
+    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (r < ku, r < ko)",
+              KNEEEXT, r"r"),
+    Parameter("kof", 0.43, "m", "knee centre to the flexor origin along the thigh axis",
+              "[A] assumed default", r"k_{of}"),
+    Parameter("kuf", 0.04, "m", "knee centre to the flexor insertion along the shank axis",
+              "[A] assumed default", r"k_{uf}"),
+]
+lo, lu, ko, ku, r, kof, kuf = (p.symbol for p in PARAMETERS)
+
+#: Newton steps: for beta(pi) from the small-angle guess, and from the interpolated guess.
+STEPS_COLD, STEPS_WARM = 8, 4
+
+
+def knee_angle(beta):
+    """alpha(beta) from the two triangles OKP and TKP (sine rule)."""
+    return 2 * beta + sp.asin(r / ko * sp.sin(beta)) + sp.asin(r / ku * sp.sin(beta))
+
+
+def points(beta):
+    """All geometric points as functions of beta (femur frame)."""
+    alpha = knee_angle(beta)
+    shank = sp.Matrix([-sp.sin(alpha), sp.cos(alpha)])
+    thigh = sp.Matrix([0, 1])
+    phi = sp.pi - beta - sp.asin(r / ko * sp.sin(beta))  # angle OKP, opening anteriorly
+    return {
+        "knee": sp.Matrix([0, 0]),
+        "hip": lo * thigh,
+        "ankle": lu * shank,
+        "extensor_origin": ko * thigh,
+        "patella": r * sp.Matrix([sp.sin(phi), sp.cos(phi)]),
+        "tendon_insertion": ku * shank,
+        "flexor_origin": kof * thigh,
+        "flexor_insertion": kuf * shank,
+    }
+
+
+def _distance(p, q):
+    d = p - q
+    return sp.sqrt(d[0] ** 2 + d[1] ** 2)
+
+
+def leg_extension(beta):
+    """X = |hip - ankle|."""
+    pts = points(beta)
+    return _distance(pts["hip"], pts["ankle"])
+
+
+def extensor_path(beta):
+    """Quadriceps + patellar tendon path: |O P| + |P T|."""
+    pts = points(beta)
+    return (_distance(pts["extensor_origin"], pts["patella"])
+            + _distance(pts["patella"], pts["tendon_insertion"]))
+
+
+def flexor_path(beta):
+    """Straight monoarticular flexor between its femoral and tibial attachments."""
+    pts = points(beta)
+    return _distance(pts["flexor_origin"], pts["flexor_insertion"])
+
+
+def paper_forms(beta):
+    """The paper's printed Eq. 3 and Eq. 4, for checking the virtual-work result."""
+    alpha = knee_angle(beta)
+    X = sp.sqrt(lo**2 + lu**2 - 2 * lo * lu * sp.cos(alpha))
+    lf = sp.sqrt(kof**2 + kuf**2 - kof * kuf / (lo * lu) * (lo**2 + lu**2 - X**2))
+    return {"Ge": r * sp.sin(beta) * X / (lo * lu * sp.sin(alpha)),
+            "Gf": kof * kuf * X / (lo * lu * lf)}
+
+
+def constraints():
+    """(expression > 0, message) pairs the parameters must satisfy."""
+    return [(ko - r, "r < ko (patella inside the extensor origin distance)"),
+            (ku - r, "r < ku (patella inside the tendon insertion distance)")]
+
+
+def angle_from_extension(X):
+    """alpha from the measured X (law of cosines), the Newton target."""
+    return sp.acos((lo**2 + lu**2 - X**2) / (2 * lo * lu))
+
+
+class Geometry:
+    """Hooks the pipeline needs from a knee: see ``derivations.variant``."""
+    name = NAME
+    parameters = PARAMETERS
+    coordinate_name = "beta"
+
+    def prepare(self, prog: Program):
+        """Parameter-only quantities, computed once per parameter set."""
+        beta_straight = prog.newton(
+            "beta_straight", lambda b: knee_angle(b) - sp.pi,
+            sp.pi / (2 + r / ko + r / ku), STEPS_COLD)
+        return {"beta_straight": beta_straight}
+
+    def extension_range(self):
+        """Open interval of X: knee angle strictly between 0 and pi (Ge -> inf at pi)."""
+        return sp.Abs(lo - lu), lo + lu
+
+    def coordinate_from_flexion(self, prog: Program, name: str, flexion, derived):
+        """beta at a given knee flexion angle (pi - alpha)."""
+        alpha = sp.pi - flexion
+        return prog.newton(name, lambda b: knee_angle(b) - alpha,
+                           derived["beta_straight"] * alpha / sp.pi, STEPS_COLD)
+
+    def coordinate_from_extension(self, prog: Program, X, derived):
+        """beta from X: Newton on alpha(beta) = alpha(X), started on the chord
+        beta = beta_straight * alpha / pi (exact at both ends of the range)."""
+        alpha = prog.assign("alpha_measured", angle_from_extension(X))
+        return prog.newton("beta", lambda b: knee_angle(b) - alpha,
+                           derived["beta_straight"] * alpha / sp.pi, STEPS_WARM)
+
+    def flexion(self, q):
+        return sp.pi - knee_angle(q)
+
+    leg_extension = staticmethod(leg_extension)
+    extensor_path = staticmethod(extensor_path)
+    flexor_path = staticmethod(flexor_path)
+    constraints = staticmethod(constraints)
+    paper_forms = staticmethod(paper_forms)
+    points = staticmethod(points)

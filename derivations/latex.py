@@ -1,0 +1,74 @@
+"""LaTeX of the analytical conditions of a variant, from the very expressions the kernels use."""
+from __future__ import annotations
+
+import sympy as sp
+
+from . import muscle
+from .variant import Ee_sym, Ef_sym, Variant, minimal_activations, table1_case
+
+FG, S, B, a1, a2, k = sp.symbols("F_G S B a_1 a_2 k_margin", real=True)
+
+
+def _tex(expr, names) -> str:
+    return sp.latex(expr, symbol_names=names)
+
+
+def conditions(variant: Variant) -> dict[str, str]:
+    """name -> LaTeX equation (without math delimiters)."""
+    names = {prm.symbol: prm.latex for prm in variant.parameters}
+    names[k] = r"k_{\mathrm{margin}}"
+    A = variant.abstract
+    geo = variant.geometry
+    q = sp.Symbol(geo.coordinate_name, real=True)
+    vw = variant.virtual_work
+    coord = sp.latex(q)
+    out = {
+        "X": r"X = " + _tex(geo.leg_extension(q), names),
+        "Ge": (r"G_e = -\frac{\mathrm{d} l_e/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
+               + coord + r"} = " + _tex(geo.paper_forms(q)["Ge"], names)),
+        "Gf": (r"G_f = \frac{\mathrm{d} l_f/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
+               + coord + r"} = " + _tex(geo.paper_forms(q)["Gf"], names)),
+        "dGe_dX": r"\frac{\partial G_e}{\partial X} = " + _tex(vw["dGe_dX"], names),
+        "fme": r"f_{me} = " + _tex(A.fme, names),
+        "fmf": r"f_{mf} = " + _tex(A.fmf, names),
+        "S": r"S = \frac{\partial (G_e f_{me})}{\partial X} = " + _tex(A.S, names),
+        "B": r"B = \frac{\partial (G_f f_{mf})}{\partial X} = " + _tex(A.B, names),
+        "a1": r"a_1 = \frac{\partial \dot V}{\partial V} = " + _tex(A.a1, names),
+        "a2": r"a_2 = \frac{\partial \dot V}{\partial X} = " + _tex((Ee_sym * S - Ef_sym * B)
+                                                                   / variant.p["m"], names),
+        "eom": r"\dot V = " + _tex(A.rhs, names),
+        "eq14": (_tex(Ee_sym * S - Ef_sym * B, names) + r" < 0"
+                 + r"\quad\text{(with margin: } \le -k_{\mathrm{margin}}\text{)}"),
+        "case": r"\text{case} = " + _tex(table1_case(S, B), names),
+        "eigenvalues": r"\lambda_{1,2} = \frac{a_1}{2} \pm \sqrt{\frac{a_1^2}{4} + a_2}",
+    }
+    g_e, g_f = sp.symbols("G_e G_f", positive=True)
+    fme, fmf = sp.symbols("f_me f_mf", real=True)
+    act = minimal_activations(FG, g_e * fme, g_f * fmf, S, B, k, guarded=False)
+    out["Ee"] = r"E_e = " + _tex(act["Ee"], names)
+    out["Ef"] = r"E_f = " + _tex(act["Ef"], names)
+    v = sp.Symbol("v", real=True)
+    l = sp.Symbol("l", real=True)
+    fl_args, fv_args = variant.curve_args("e")
+    out["fH"] = r"f_H(v) = " + _tex(muscle.HillForceVelocity(v, *fv_args).doit(), names)
+    out["fl"] = r"f_l(l) = " + _tex(muscle.ForceLength(l, *fl_args).doit(), names)
+    A_ecc, B_ecc, C_ecc = muscle.eccentric_constants()
+    out["eccentric_constants"] = (r"A = " + sp.latex(A_ecc) + r",\quad B = " + sp.latex(B_ecc)
+                                  + r",\quad C = " + sp.latex(C_ecc))
+    a_, b_, c_ = muscle.abc_from_physiological()
+    out["hill_constants"] = (r"a = " + sp.latex(a_) + r",\quad b = " + sp.latex(b_)
+                             + r",\quad c = " + sp.latex(c_))
+    return out
+
+
+def document(variant: Variant, conds: dict[str, str]) -> str:
+    """A standalone LaTeX document listing every condition."""
+    lines = [r"\documentclass{article}", r"\usepackage{amsmath,amssymb}",
+             r"\allowdisplaybreaks", r"\begin{document}",
+             rf"\section*{{kneestab: analytical conditions, knee={variant.knee}, "
+             rf"flexor={variant.flexor_name}}}"]
+    for name, tex in conds.items():
+        lines += [rf"\paragraph{{{name.replace('_', ' ')}}}", r"\begin{equation*}", tex,
+                  r"\end{equation*}"]
+    lines += [r"\end{document}", ""]
+    return "\n".join(lines)

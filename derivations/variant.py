@@ -1,0 +1,289 @@
+"""A model variant (knee geometry x flexor) as two kernels (MODEL.md §2, §4, §5).
+
+``prepare(params) -> derived``: parameter-only work done once per parameter set (Hill
+constants from fiso/vmax/pmax, eccentric constants, path lengths at the optimum angles,
+the valid X range, parameter constraints).
+
+``sample(sample, params, derived) -> out``: one instant of the trajectory: invert X(q),
+geometric functions by virtual work, muscle forces, S, B, a1, a2, Table-1 case, minimal
+(or prescribed) activations, eigenvalues, flags.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import muscle
+from .flexor import Monoarticular
+from .geometry import hinge
+from .muscle import ForceLength, ForceLengthSlope, HillForceVelocity, HillForceVelocitySlope
+from .parameters import ANALYSIS, BODY, EXTENSOR, FLEXOR, Parameter
+from .program import UNDEFINED, Program, Select, as_flag
+
+GEOMETRIES = {"hinge": hinge.Geometry}
+FLEXORS = {"mono": Monoarticular}
+
+#: per-sample inputs; ``prescribed`` = 1 uses Ee_in/Ef_in, 0 the minimal activations.
+SAMPLE_INPUTS = ["X", "V", "FG", "Ee_in", "Ef_in", "prescribed"]
+
+X, V, FG = sp.symbols("X V FG", real=True)
+Ee_sym, Ef_sym = sp.symbols("E_e E_f", nonnegative=True)
+
+
+def muscle_symbols(suffix):
+    return {name: sp.Symbol(f"{name}_{suffix}", real=True)
+            for name in ("a", "b", "c", "Aecc", "Becc", "Cecc")}
+
+
+@dataclass
+class Abstract:
+    """The analytical conditions in terms of abstract G_e(X), G_f(X), l_m(X) (for LaTeX)."""
+    Ge: sp.Function
+    Gf: sp.Function
+    lme: sp.Function
+    lmf: sp.Function
+    fme: sp.Expr
+    fmf: sp.Expr
+    rhs: sp.Expr
+    S: sp.Expr
+    B: sp.Expr
+    a1: sp.Expr
+    a2: sp.Expr
+
+
+class Variant:
+    def __init__(self, knee: str, flexor: str):
+        self.knee, self.flexor_name = knee, flexor
+        self.geometry = GEOMETRIES[knee]()
+        self.flexor = FLEXORS[flexor]()
+        self.name = f"{knee}_{flexor}"
+        self.parameters: list[Parameter] = (BODY + self.geometry.parameters + EXTENSOR + FLEXOR
+                                            + self.flexor.parameters + ANALYSIS)
+        self.p = {prm.name: prm.symbol for prm in self.parameters}
+        self.mus = {"e": muscle_symbols("e"), "f": muscle_symbols("f")}
+        self.abstract = self._abstract()
+        self.prepare = self._prepare()
+        self.sample = self._sample()
+
+    # --- muscle curve arguments ------------------------------------------------------------
+    def curve_args(self, s):
+        p, q = self.p, self.mus[s]
+        fl = (p[f"lmin_{s}"], p[f"lopt_{s}"], p[f"dlopt_{s}"], p[f"lmax_{s}"])
+        fv = (q["a"], q["b"], q["c"], q["Aecc"], q["Becc"], q["Cecc"])
+        return fl, fv
+
+    # --- analytical conditions with abstract functions (Eq. 10-14) -------------------------
+    def _abstract(self) -> Abstract:
+        Ge, Gf = sp.Function("G_e", real=True)(X), sp.Function("G_f", real=True)(X)
+        lme, lmf = sp.Function("l_me", real=True)(X), sp.Function("l_mf", real=True)(X)
+        fl_e, fv_e = self.curve_args("e")
+        fme = ForceLength(lme, *fl_e) * HillForceVelocity(Ge * V, *fv_e)
+        fmf = self.flexor.force(Gf, lmf, V, self.curve_args("f"))
+        m, g = self.p["m"], self.p["g"]
+        rhs = (Ge * Ee_sym * fme - Gf * Ef_sym * fmf) / m - g           # Eq. 10
+        S, B = sp.diff(Ge * fme, X), sp.diff(Gf * fmf, X)               # Sect. 2.5
+        a2, a1 = sp.diff(rhs, X), sp.diff(rhs, V)                       # Eq. 11
+        # Eq. 14 is m*a2 = Ee*S - Ef*B: check it holds identically.
+        assert sp.expand(m * a2 - (Ee_sym * S - Ef_sym * B)) == 0
+        return Abstract(Ge, Gf, lme, lmf, fme, fmf, rhs, S, B, a1, a2)
+
+    def _concrete(self, expr, values):
+        """Replace abstract functions and their X-derivatives by program symbols."""
+        A = self.abstract
+        derivs = {sp.Derivative(A.Ge, X): values["dGe_dX"], sp.Derivative(A.Gf, X): values["dGf_dX"],
+                  sp.Derivative(A.lme, X): values["dlme_dX"], sp.Derivative(A.lmf, X): values["dlmf_dX"]}
+        funcs = {A.Ge: values["Ge"], A.Gf: values["Gf"], A.lme: values["lme"], A.lmf: values["lmf"]}
+        return expr.subs(derivs).subs(funcs)
+
+    # --- kernel 1: prepare -----------------------------------------------------------------
+    def _prepare(self) -> Program:
+        p = self.p
+        prog = Program(f"{self.name}_prepare", [("params", list(p.values()))])
+        derived = dict(self.geometry.prepare(prog))
+        abc = muscle.abc_from_physiological()
+        ecc = muscle.eccentric_constants()
+        path = {"e": self.geometry.extensor_path, "f": self.geometry.flexor_path}
+        for s in ("e", "f"):
+            phys = {muscle.fiso: p[f"fiso_{s}"], muscle.vmax: p[f"vmax_{s}"],
+                    muscle.pmax: p[f"pmax_{s}"]}
+            for n, e in zip("abc", abc):
+                derived[f"{n}_{s}"] = prog.assign(f"{n}_{s}", e.subs(phys))
+            hill = {muscle.a: derived[f"a_{s}"], muscle.b: derived[f"b_{s}"],
+                    muscle.c: derived[f"c_{s}"], muscle.fecc: p[f"fecc_{s}"]}
+            for n, e in zip(("Aecc", "Becc", "Cecc"), ecc):
+                derived[f"{n}_{s}"] = prog.assign(f"{n}_{s}", e.subs(hill))
+            q_opt = self.geometry.coordinate_from_flexion(
+                prog, f"q_opt_{s}", p[f"flexion_opt_{s}"], derived)
+            derived[f"lpath_opt_{s}"] = prog.assign(f"lpath_opt_{s}", path[s](q_opt))
+        self.derived_names = list(derived)
+        x_range = [prog.assign("X_min", self.geometry.extension_range()[0]),
+                   prog.assign("X_max", self.geometry.extension_range()[1])]
+        checks = self.constraints()
+        self.constraint_messages = [msg for _, msg in checks]
+        prog.outputs = (list(derived.values()) + x_range
+                        + [prog.assign(f"check_{i}", e) for i, (e, _) in enumerate(checks)])
+        return prog
+
+    def constraints(self):
+        """(expression that must be > 0, message): impossible parameters are rejected."""
+        p = self.p
+        out = list(self.geometry.constraints())
+        for s, label in (("e", "extensor"), ("f", "flexor")):
+            out += [
+                (p[f"fiso_{s}"] * p[f"vmax_{s}"] / 4 - p[f"pmax_{s}"],
+                 f"pmax_{s} < fiso_{s}*vmax_{s}/4 ({label} Hill curve must exist)"),
+                (p[f"fecc_{s}"] - 1, f"fecc_{s} > 1 ({label} eccentric force above isometric)"),
+                (p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2 - p[f"lmin_{s}"],
+                 f"lmin_{s} < lopt_{s} - dlopt_{s}/2 ({label} ascending limb)"),
+                (p[f"lmax_{s}"] - p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2,
+                 f"lmax_{s} > lopt_{s} + dlopt_{s}/2 ({label} descending limb)"),
+                (sp.pi - p[f"flexion_opt_{s}"],
+                 f"flexion_opt_{s} < pi ({label} optimum inside the knee's range)"),
+            ]
+        return out
+
+    # --- kernel 2: one sample --------------------------------------------------------------
+    def _sample(self) -> Program:
+        p, geo = self.p, self.geometry
+        sample = [sp.Symbol(n, real=True) for n in SAMPLE_INPUTS]
+        Xs, Vs, FGs, Ee_in, Ef_in, prescribed = sample
+        dsym = {name: sp.Symbol(name, real=True) for name in self.derived_names}
+        derived_syms = list(dsym.values())
+        prog = Program(f"{self.name}_sample",
+                       [("sample", sample), ("params", list(p.values())), ("derived", derived_syms)])
+
+        # Geometry by virtual work (MODEL §2), chain rule through the knee coordinate q.
+        q = geo.coordinate_from_extension(prog, Xs, dsym)
+        qq = sp.Symbol("q", real=True)
+        Xq, le, lf = (sp.Function(n)(qq) for n in ("X", "l_e", "l_f"))
+        dX = sp.Derivative(Xq, qq)
+        G_e = -sp.Derivative(le, qq) / dX
+        G_f = sp.Derivative(lf, qq) / dX
+        chain = {"Ge": G_e, "Gf": G_f, "dGe_dX": sp.diff(G_e, qq) / dX,
+                 "dGf_dX": sp.diff(G_f, qq) / dX,
+                 "dlme_dX": sp.Derivative(le, qq) / dX, "dlmf_dX": sp.Derivative(lf, qq) / dX}
+        explicit = {Xq: geo.leg_extension(qq), le: geo.extensor_path(qq), lf: geo.flexor_path(qq)}
+        vals = {}
+        for k, fn in (("X", Xq), ("le", le), ("lf", lf)):
+            vals[k] = prog.assign(f"{k}_q", explicit[fn].subs(qq, q))
+            vals["d" + k] = prog.assign(f"d{k}_dq", sp.diff(explicit[fn], qq).subs(qq, q))
+            vals["dd" + k] = prog.assign(f"d2{k}_dq2", sp.diff(explicit[fn], qq, 2).subs(qq, q))
+        sub = {}
+        for k, fn in (("X", Xq), ("le", le), ("lf", lf)):
+            sub[sp.Derivative(fn, (qq, 2))] = vals["dd" + k]
+            sub[sp.Derivative(fn, qq)] = vals["d" + k]
+        out = {}
+        for name in ("Ge", "Gf", "dGe_dX", "dGf_dX", "dlme_dX", "dlmf_dX"):
+            out[name] = prog.assign(name, chain[name].subs(sub))
+        self.virtual_work = chain  # for LaTeX
+
+        out["knee_coordinate"] = prog.assign("knee_coordinate", q)
+        out["knee_angle"] = prog.assign("knee_angle", sp.pi - geo.flexion(q))
+        out["flexion"] = prog.assign("flexion", geo.flexion(q))
+        out["newton_residual"] = prog.assign("newton_residual", vals["X"] - Xs)
+
+        # Muscles (MODEL §4): rigid tendon, length offset from the optimum angle.
+        out["lme"] = prog.assign("lme", p["lopt_e"] + vals["le"] - dsym["lpath_opt_e"])
+        out["lmf"] = prog.assign("lmf", p["lopt_f"] + vals["lf"] - dsym["lpath_opt_f"])
+        out["vme"] = prog.assign("vme", out["Ge"] * Vs)
+        out["vmf"] = prog.assign("vmf", self.flexor.shortening_velocity(out["Gf"], Vs))
+        for s, l, v in (("e", out["lme"], out["vme"]), ("f", out["lmf"], out["vmf"])):
+            fl_args, fv_args = self.curve_args(s)
+            out[f"fl{s}"] = prog.assign(f"fl{s}", ForceLength(l, *fl_args))
+            out[f"fH{s}"] = prog.assign(f"fH{s}", HillForceVelocity(v, *fv_args))
+        A = self.abstract
+        to_values = {**out, "V": Vs}
+        S = prog.assign("S", self._concrete(A.S, to_values).subs(V, Vs))
+        B = prog.assign("B", self._concrete(A.B, to_values).subs(V, Vs))
+        fme = prog.assign("fme", self._concrete(A.fme, to_values).subs(V, Vs))
+        fmf = prog.assign("fmf", self._concrete(A.fmf, to_values).subs(V, Vs))
+        Ge, Gf = out["Ge"], out["Gf"]
+
+        k = p["stiffness_margin"]
+        prog.assign("case", table1_case(S, B))
+        ext_gain = prog.assign("extensor_gain", Ge * fme)        # dFG/dEe
+        flex_gain = prog.assign("flexor_gain", Gf * fmf)         # -dFG/dEf
+        act = minimal_activations(FGs, ext_gain, flex_gain, S, B, k, guarded=True)
+        Ee_min = prog.assign("Ee_min", act["Ee"])
+        Ef_min = prog.assign("Ef_min", act["Ef"].subs(act["Ee_symbol"], Ee_min))
+        use_given = sp.Eq(prescribed, 1)
+        solvable = sp.Or(use_given, act["solvable"])
+        Ee = prog.assign("Ee", Select(use_given, Ee_in, Ee_min))
+        Ef = prog.assign("Ef", Select(use_given, Ef_in, Ef_min))
+
+        values = {**out, "fme": fme, "fmf": fmf}
+        a1 = prog.assign("a1", self._concrete(A.a1, values).subs({V: Vs, Ee_sym: Ee, Ef_sym: Ef}))
+        a2 = prog.assign("a2", (Ee * S - Ef * B) / p["m"])                  # Eq. 14
+        in_unit = sp.And(Ee >= 0, Ee <= 1, Ef >= 0, Ef <= 1)
+        prog.assign("solvable", as_flag(solvable))
+        prog.assign("feasible", as_flag(sp.And(solvable, in_unit, sp.Or(use_given, act["admissible"]))))
+        prog.assign("stable", as_flag(sp.And(a1 < 0, a2 < 0)))             # Eq. 13
+        prog.assign("FG_model", Ge * Ee * fme - Gf * Ef * fmf)              # Eq. 1
+
+        # Eigenvalues of [[0, 1], [a2, a1]] (Eq. 12), free of cancellation: the root of
+        # larger magnitude from the formula, the other from the product lambda1*lambda2 = -a2.
+        disc = prog.assign("discriminant", a1**2 / 4 + a2)
+        real = disc >= 0
+        big = prog.assign("lambda_far", a1 / 2 - sp.sqrt(sp.Max(disc, 0)))
+        near = Select(sp.Ne(big, 0), -a2 / Select(sp.Ne(big, 0), big, 1), 0)
+        prog.assign("eig1_re", Select(real, near, a1 / 2))
+        im = prog.assign("eig1_im", Select(real, 0, sp.sqrt(sp.Max(-disc, 0))))
+        prog.assign("eig2_re", Select(real, big, a1 / 2))
+        prog.assign("eig2_im", -im)
+
+        names = ["knee_coordinate", "knee_angle", "flexion", "newton_residual",
+                 "Ge", "Gf", "dGe_dX", "dGf_dX", "lme", "lmf", "vme", "vmf",
+                 "fle", "flf", "fHe", "fHf", "fme", "fmf", "S", "B", "case",
+                 "Ee", "Ef", "a1", "a2", "solvable", "eig1_re", "eig1_im", "eig2_re", "eig2_im",
+                 "feasible", "stable", "FG_model"]
+        defined = {str(s.symbol): s.symbol for s in prog.steps}
+        prog.outputs = [defined[n] for n in names]
+        return prog
+
+
+def table1_case(S, B):
+    """Table 1: 1 (S>0, B>0), 2 (S<=0, B>0), 3 (S>0, B<=0), 4 (S<=0, B<=0)."""
+    return Select(S > 0, Select(B > 0, 1, 3), Select(B > 0, 2, 4))
+
+
+def minimal_activations(FG, ext_gain, flex_gain, S, B, k, guarded):
+    """Minimal activations (Eq. 15-16) with a stiffness margin k >= 0.
+
+    Eq. 1 is FG = Ee*ext_gain - Ef*flex_gain (ext_gain = G_e f_me, flex_gain = G_f f_mf);
+    Eq. 14 with margin is Ee*S - Ef*B <= -k. The extensor alone (Ef = 0) gives
+    Ee0 = FG/ext_gain; if Ee0*S + k > 0 and B > 0 the flexor must co-activate with
+    Ef = (Ee*S + k)/B, and Eq. 1 then gives Ee = (FG + flex_gain*k/B)/(ext_gain - flex_gain*S/B).
+    k = 0 reproduces the paper exactly: case 1 co-activates (with a2 = 0), case 2 does not.
+
+    Where no stabilising activation exists (B <= 0 with Ee0*S + k > 0, i.e. case 3, or a
+    non-positive denominator above) the result is the extensor-only solution Ef = 0,
+    Ee = Ee0: it reproduces FG and the eigenvalues then show the instability;
+    ``admissible`` is false there. Without extensor force (ext_gain <= 0) no activation
+    reproduces FG: Ee is UNDEFINED and ``solvable`` false.
+
+    ``guarded`` protects every division for the kernels (both branches of ``if_else`` are
+    evaluated); unguarded is the clean form for LaTeX.
+    """
+    def div(num, den, ok):
+        return Select(ok, num / Select(ok, den, 1), UNDEFINED) if guarded else num / den
+
+    Ee_sym = sp.Symbol("E_e", real=True)
+    has_extensor = ext_gain > 0
+    Ee_alone = div(FG, ext_gain, has_extensor)
+    B_pos = B > 0
+    B_safe = Select(B_pos, B, 1) if guarded else B
+    denominator = ext_gain - flex_gain * S / B_safe
+    coactivate = sp.And(B_pos, Ee_alone * S + k > 0, denominator > 0)
+    Ee_co = div(FG + flex_gain * k / B_safe, denominator, denominator > 0)
+    return {
+        "Ee": Select(coactivate, Ee_co, Ee_alone),
+        "Ef": Select(coactivate, (Ee_sym * S + k) / B_safe, 0),
+        "Ee_symbol": Ee_sym,
+        "solvable": has_extensor,
+        "admissible": sp.Or(coactivate, Ee_alone * S + k <= 0),
+    }
+
+
+def all_variants():
+    return [Variant(k, f) for k in GEOMETRIES for f in FLEXORS]
