@@ -37,7 +37,7 @@ PARAMETERS = [
 lo, lu, ko, ku, r, kof, kuf = (p.symbol for p in PARAMETERS)
 
 #: Newton steps: for beta(pi) from the small-angle guess, and from the interpolated guess.
-STEPS_COLD, STEPS_WARM = 8, 4
+STEPS_COLD, STEPS_WARM = 8, 3
 
 
 def knee_angle(beta):

@@ -1,0 +1,34 @@
+# kneestab: every target sets itself up on a fresh machine (venv, install, compile).
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+OUT    ?= out
+
+.PHONY: install build test demo derive bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[test,derive]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+build: install            ## compile the generated kernels into the per-user cache
+	$(PY) -m kneestab build
+
+test: build               ## all tests (includes the generated/ <-> derivations/ sync check)
+	$(PY) -m pytest
+
+demo: build               ## the default knee bend, hinge knee: summary + figure
+	$(PY) -m kneestab demo --out $(OUT)/demo
+
+derive: install           ## regenerate generated/ from derivations/ (SymPy, pinned)
+	PYTHONHASHSEED=0 $(PY) -m derivations
+
+bench: build              ## speed and memory table
+	$(PY) bench/bench.py
+
+clean:
+	rm -rf $(VENV) $(OUT) build dist *.egg-info .pytest_cache

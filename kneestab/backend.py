@@ -1,0 +1,252 @@
+"""Loading the generated kernels: compiled C (default) or CasADi's interpreter (fallback).
+
+The C of ``generated/kneestab_kernels.c`` and the batch driver ``csrc/batch.c`` are compiled
+with the system C compiler, once, into a per-user cache (``KNEESTAB_CACHE``, default
+``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources, the compiler and its version,
+the flags, CasADi's version and the platform. The library is written under a temporary name
+and moved into place atomically, so concurrent first imports are safe. If no compiler is found
+or compiling fails, the ``.casadi`` files are run by CasADi's interpreter, with one warning.
+``KNEESTAB_BACKEND=compiled|interpreter`` forces one.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ArtefactError, BackendWarning, KernelError
+
+KERNELS_C = "kneestab_kernels.c"
+CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-fast-math"]
+#: below this many samples per thread, extra threads cost more than they save
+SAMPLES_PER_THREAD = 20_000
+
+
+def generated_dir() -> Path:
+    return Path(str(resources.files("kneestab._generated")))
+
+
+def _csrc() -> Path:
+    return Path(str(resources.files("kneestab").joinpath("csrc", "batch.c")))
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("KNEESTAB_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "kneestab"
+
+
+class Artefacts:
+    """The generated files, verified against ``manifest.json``."""
+
+    def __init__(self, root: Path | None = None):
+        self.root = root or generated_dir()
+        try:
+            self.manifest = json.loads((self.root / "manifest.json").read_text())
+            expected = self.manifest["artefacts"]
+        except (OSError, ValueError, KeyError) as exc:
+            raise ArtefactError(f"cannot read {self.root / 'manifest.json'}: {exc}; "
+                                "reinstall kneestab or run `make derive`") from exc
+        self._bytes: dict[str, bytes] = {}
+        for name, digest in expected.items():
+            try:
+                data = (self.root / name).read_bytes()
+            except OSError as exc:
+                raise ArtefactError(f"generated file {name} is missing: {exc}") from exc
+            if hashlib.sha256(data).hexdigest() != digest:
+                raise ArtefactError(f"generated file {self.root / name} does not match its "
+                                    "manifest hash (corrupt or edited); run `make derive`")
+            self._bytes[name] = data
+        self.variants = {}
+        for name in expected:
+            if name.endswith(".json"):
+                meta = json.loads(self._bytes[name])
+                self.variants[meta["variant"]] = meta
+
+    def bytes(self, name: str) -> bytes:
+        return self._bytes[name]
+
+
+def _compiler() -> list[str] | None:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    return cc.split() if cc else None
+
+
+def _compiler_identity(cc: list[str]) -> str:
+    try:
+        out = subprocess.run(cc + ["--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise KernelError(f"C compiler {' '.join(cc)} does not run: {exc}") from exc
+    if out.returncode != 0:
+        raise KernelError(f"C compiler {' '.join(cc)} --version failed: {out.stderr.strip()}")
+    return " ".join(cc) + "\n" + out.stdout.splitlines()[0] if out.stdout else " ".join(cc)
+
+
+def build_library(artefacts: Artefacts, verbose: bool = False) -> Path:
+    """Compile (or find in the cache) the shared library; returns its path."""
+    import casadi
+
+    cc = _compiler()
+    if cc is None:
+        raise KernelError("no C compiler found (set CC, or install gcc/cc)")
+    sources = [artefacts.bytes(KERNELS_C), _csrc().read_bytes()]
+    key = hashlib.sha256()
+    for part in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
+                           casadi.__version__.encode(), platform.platform().encode(),
+                           platform.machine().encode()]:
+        key.update(hashlib.sha256(part).digest())
+    digest = key.hexdigest()[:20]
+    cache = cache_dir()
+    target = cache / f"kneestab-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
+    if target.exists():
+        return target
+    cache.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
+        c_file = Path(tmp, KERNELS_C)
+        c_file.write_bytes(sources[0])
+        lib_tmp = Path(tmp, "kneestab.so")
+        cmd = cc + CFLAGS + [str(c_file), str(_csrc()), "-o", str(lib_tmp), "-lm"]
+        if verbose:
+            print("compiling:", " ".join(cmd), file=sys.stderr)
+        try:
+            out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.SubprocessError) as exc:
+            raise KernelError(f"compiling the kernels failed: {exc}") from exc
+        if out.returncode != 0:
+            raise KernelError("compiling the kernels failed:\n" + out.stderr[-4000:])
+        os.replace(lib_tmp, target)  # atomic: concurrent builders never see half a file
+    return target
+
+
+class CompiledBackend:
+    """Per-sample kernels driven by the C batch loop on NumPy buffers (ctypes)."""
+    name = "compiled"
+
+    def __init__(self, artefacts: Artefacts, library: Path):
+        self.library = library
+        self._lib = ctypes.CDLL(str(library.resolve()))
+        if self._lib.ks_abi_version() != 1:
+            raise KernelError(f"{library} has an unexpected ABI version")
+        self._batch = self._lib.ks_batch
+        self._batch.restype = ctypes.c_int
+        self._batch.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
+                                ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_int,
+                                ctypes.c_longlong, ctypes.c_int]
+        self._fns: dict[str, tuple[int, int]] = {}
+
+    def _function(self, name: str) -> tuple[int, int]:
+        if name not in self._fns:
+            f = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
+            w = ctypes.cast(getattr(self._lib, name + "_work"), ctypes.c_void_p).value
+            self._fns[name] = (f, w)
+        return self._fns[name]
+
+    def run(self, function: str, sample: np.ndarray, fixed: list[np.ndarray], n_out: int,
+            threads: int) -> np.ndarray:
+        """``sample`` (n_sample, N) float64 C-order; returns (n_out, N)."""
+        n_sample, n = sample.shape
+        sample = np.ascontiguousarray(sample, dtype=np.float64)
+        fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
+        out = np.empty((n_out, n), dtype=np.float64)
+        ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
+        f, w = self._function(function)
+        status = self._batch(f, w, sample.ctypes.data, n_sample, ptrs, len(fixed),
+                             out.ctypes.data, n_out, n, threads)
+        if status != 0:
+            raise KernelError(f"kernel {function} failed with status {status}")
+        return out
+
+
+class InterpreterBackend:
+    """The same kernels from the ``.casadi`` files, run by CasADi's virtual machine."""
+    name = "interpreter"
+    CHUNK = 4096
+
+    def __init__(self, artefacts: Artefacts):
+        self._artefacts = artefacts
+        self._fns: dict = {}
+        self._lock = threading.Lock()
+
+    def _function(self, name: str, n: int):
+        import casadi
+
+        with self._lock:
+            if name not in self._fns:
+                text = self._artefacts.bytes(f"{name}.casadi").decode()
+                self._fns[name] = casadi.Function.deserialize(text)
+            base = self._fns[name]
+            key = (name, n)
+            if key not in self._fns:
+                self._fns[key] = base.map(n, "thread", max(1, os.cpu_count() or 1))
+            return self._fns[key]
+
+    def run(self, function: str, sample: np.ndarray, fixed: list[np.ndarray], n_out: int,
+            threads: int) -> np.ndarray:
+        n = sample.shape[1]
+        out = np.empty((n_out, n))
+        chunk = min(n, self.CHUNK) or 1
+        mapped = self._function(function, chunk)
+        for start in range(0, n, chunk):
+            block = sample[:, start:start + chunk]
+            width = block.shape[1]
+            if width < chunk:  # pad the last block to the mapped width
+                block = np.hstack([block, np.repeat(block[:, -1:], chunk - width, axis=1)])
+            res = mapped(block, *fixed)
+            out[:, start:start + width] = np.asarray(res.full() if hasattr(res, "full") else res,
+                                                     dtype=float)[:, :width]
+        return out
+
+
+_lock = threading.Lock()
+_state: dict = {}
+
+
+def artefacts() -> Artefacts:
+    with _lock:
+        if "artefacts" not in _state:
+            _state["artefacts"] = Artefacts()
+        return _state["artefacts"]
+
+
+def backend():
+    """The process-wide backend, chosen on first use."""
+    with _lock:
+        if "backend" in _state:
+            return _state["backend"]
+    art = artefacts()
+    choice = os.environ.get("KNEESTAB_BACKEND", "").strip().lower() or "auto"
+    if choice not in ("auto", "compiled", "interpreter"):
+        raise ValueError(f"KNEESTAB_BACKEND={choice!r}: use 'compiled' or 'interpreter'")
+    chosen = None
+    if choice in ("auto", "compiled"):
+        try:
+            chosen = CompiledBackend(art, build_library(art))
+        except (KernelError, OSError) as exc:
+            if choice == "compiled":
+                raise
+            warnings.warn(f"kneestab: compiled kernels unavailable ({exc}); using CasADi's "
+                          "interpreter, about 2-5x slower", BackendWarning, stacklevel=3)
+    if chosen is None:
+        chosen = InterpreterBackend(art)
+    with _lock:
+        return _state.setdefault("backend", chosen)
+
+
+def threads_for(n: int) -> int:
+    env = os.environ.get("KNEESTAB_THREADS")
+    limit = int(env) if env else (os.cpu_count() or 1)
+    return max(1, min(limit, n // SAMPLES_PER_THREAD))

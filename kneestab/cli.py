@@ -1,0 +1,71 @@
+"""Command line: ``kneestab build | demo`` (also ``python -m kneestab``)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _build(args) -> int:
+    from . import backend
+    be = backend.backend()
+    where = getattr(be, "library", None)
+    print(f"kneestab backend: {be.name}" + (f" ({where})" if where else ""))
+    return 0
+
+
+def _format_summary(model, s: dict) -> str:
+    lo_e, hi_e = s["Ee_range"]
+    lo_f, hi_f = s["Ef_range"]
+    cases = ", ".join(f"{c}: {f:.0%}" for c, f in s["fraction_case"].items())
+    return "\n".join([
+        f"{model!r}, {s['samples']} samples over the cycle",
+        f"  stable (a1 < 0, a2 < 0)        {s['fraction_stable']:6.1%}",
+        f"  feasible (activations in [0,1]) {s['fraction_feasible']:6.1%}",
+        f"  stable and feasible            {s['fraction_stable_and_feasible']:6.1%}",
+        f"  Table 1 cases                  {cases}",
+        f"  Ee range                       {lo_e:.3f} .. {hi_e:.3f}",
+        f"  Ef range                       {lo_f:.3f} .. {hi_f:.3f}",
+        f"  max Re(lambda)                 {s['max_real_eigenvalue']:.3g} 1/s",
+    ])
+
+
+def _demo(args) -> int:
+    from . import Model, knee_bend
+    from .io import atomic_write_json, save_figure
+    from .plots import trajectory_figure
+
+    model = Model(knee="hinge", flexor="mono")
+    t, X, V, FG = knee_bend(args.samples, m=model.params["m"], g=model.params["g"])
+    res = model.evaluate(X, V, FG, t=t)
+    summary = res.summary()
+    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m (MODEL.md §8)")
+    print(_format_summary(model, summary))
+    out = Path(args.out)
+    fig = trajectory_figure(res)
+    fig_path = save_figure(fig, out / "demo_hinge_mono.png", dpi=120)
+    json_path = atomic_write_json(out / "demo_hinge_mono.json",
+                                  {"model": repr(model), "params": dict(model.params),
+                                   "summary": {k: v for k, v in summary.items()}})
+    print(f"figure: {fig_path}\nsummary: {json_path}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("build", help="compile the kernels (once, into the cache)").set_defaults(
+        func=_build)
+    demo = sub.add_parser("demo", help="default knee bend with the hinge model")
+    demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    demo.add_argument("--samples", type=int, default=600, help="samples over one cycle")
+    demo.set_defaults(func=_demo)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except Exception as exc:  # a clear one-line message, not a traceback, for users
+        from .errors import KneestabError
+        if isinstance(exc, KneestabError):
+            print(f"kneestab: error: {exc}", file=sys.stderr)
+            return 2
+        raise

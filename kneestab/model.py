@@ -1,0 +1,208 @@
+"""``Model``: one variant (knee geometry x flexor) with one parameter set."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from . import backend as _backend
+from .errors import InputError, KernelError, ParameterError, RangeError
+from .result import Result
+
+KNEES = ("hinge",)
+FLEXORS = ("mono",)
+#: |X(q) - X| accepted after the in-kernel Newton inversion (metres); machine precision is
+#: ~1e-16 m, the tests check it reaches that.
+NEWTON_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    name: str
+    default: float
+    unit: str
+    description: str
+    source: str
+    positive: bool
+
+
+def _variant_meta(knee: str, flexor: str) -> dict:
+    if knee not in KNEES:
+        raise ParameterError(f"unknown knee {knee!r}; choose one of {', '.join(KNEES)}")
+    if flexor not in FLEXORS:
+        raise ParameterError(f"unknown flexor {flexor!r}; choose one of {', '.join(FLEXORS)}")
+    return _backend.artefacts().variants[f"{knee}_{flexor}"]
+
+
+class Model:
+    """A knee-bend model (MODEL.md §2-5): ``Model(knee="hinge", flexor="mono")``.
+
+    Parameters are SI (lengths m, forces N, angles rad); ``Model.parameter_info`` lists
+    unit, default and source of each. ``with_params(**changes)`` returns a new model.
+    """
+
+    def __init__(self, knee: str = "hinge", flexor: str = "mono", **params: float):
+        self.knee, self.flexor = knee, flexor
+        self._meta = _variant_meta(knee, flexor)
+        self._info = {p["name"]: ParameterInfo(**p) for p in self._meta["parameters"]}
+        values = {name: info.default for name, info in self._info.items()}
+        values.update(self._checked(params))
+        self._values = values
+        self._vector = np.array([values[n] for n in self._info], dtype=np.float64)
+        self._derived, self._range = self._prepare()
+
+    # --- parameters ------------------------------------------------------------------------
+    @property
+    def params(self):
+        """Read-only mapping name -> value."""
+        return MappingProxyType(self._values)
+
+    @property
+    def parameter_info(self):
+        """name -> ParameterInfo(default, unit, description, source)."""
+        return MappingProxyType(self._info)
+
+    def with_params(self, **changes: float) -> "Model":
+        """A new model with some parameters changed (same kernels, no re-derivation)."""
+        return Model(self.knee, self.flexor, **{**self._values, **changes})
+
+    def _checked(self, params: dict) -> dict:
+        out = {}
+        for name, value in params.items():
+            if name not in self._info:
+                close = [n for n in self._info if n.lower() == name.lower()]
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ParameterError(f"unknown parameter {name!r} for knee={self.knee}, "
+                                     f"flexor={self.flexor}{hint}; known: {', '.join(self._info)}")
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
+            if not math.isfinite(x):
+                raise ParameterError(f"parameter {name} must be finite, got {x}")
+            info = self._info[name]
+            if info.positive and x <= 0:
+                raise ParameterError(f"parameter {name} must be > 0 ({info.unit}), got {x}")
+            if not info.positive and x < 0:
+                raise ParameterError(f"parameter {name} must be >= 0 ({info.unit}), got {x}")
+            out[name] = x
+        return out
+
+    def _prepare(self):
+        prep = self._meta["prepare"]
+        out = _backend.backend().run(prep["function"], self._vector[:, None], [],
+                                     prep["n_out"], 1)[:, 0]
+        n_derived = len(prep["derived"])
+        checks = out[n_derived + 2:]
+        for value, message in zip(checks, prep["constraints"]):
+            if not value > 0:
+                raise ParameterError(f"impossible parameters: {message} is violated "
+                                     f"({self._describe(message)})")
+        derived = out[:n_derived]
+        if not np.all(np.isfinite(derived)):
+            bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
+            raise ParameterError(f"parameters give non-finite derived quantities {bad}")
+        return derived, (float(out[n_derived]), float(out[n_derived + 1]))
+
+    def _describe(self, message: str) -> str:
+        used = [n for n in self._info if n in message.split(" (")[0].replace("*", " ")
+                .replace("/", " ").replace("<", " ").replace(">", " ").replace("-", " ").split()]
+        return ", ".join(f"{n}={self._values[n]:g}" for n in used)
+
+    @property
+    def valid_range(self) -> tuple[float, float]:
+        """Open interval (X_min, X_max) of leg extension in which the geometry is defined."""
+        return self._range
+
+    @property
+    def backend(self) -> str:
+        return _backend.backend().name
+
+    # --- evaluation --------------------------------------------------------------------------
+    def evaluate(self, X, V, FG, Ee=None, Ef=None, t=None) -> Result:
+        """Stability analysis along a trajectory (Eq. 1, 10-16).
+
+        ``X`` leg extension (m), ``V`` = dX/dt (m/s, > 0 extending), ``FG`` ground reaction
+        force (N): 1-D arrays of one length. Without ``Ee``/``Ef`` the minimal stabilising
+        activations are computed (Eq. 15-16 with ``stiffness_margin``); with them, those
+        activations are analysed as given. ``t`` (s) is carried into the result.
+        """
+        arrays = {"X": X, "V": V, "FG": FG}
+        if (Ee is None) != (Ef is None):
+            raise InputError("give both Ee and Ef (prescribed activations) or neither")
+        prescribed = Ee is not None
+        if prescribed:
+            arrays.update(Ee=Ee, Ef=Ef)
+        if t is not None:
+            arrays["t"] = t
+        data = _as_arrays(arrays)
+        n = data["X"].size
+        self._check_range(data["X"])
+        if "t" in data and n > 1 and not np.all(np.diff(data["t"]) > 0):
+            i = int(np.argmax(~(np.diff(data["t"]) > 0)))
+            raise InputError(f"t must increase strictly; t[{i}]={data['t'][i]:g} is followed "
+                             f"by t[{i + 1}]={data['t'][i + 1]:g}")
+        zeros = np.zeros(n)
+        sample = np.vstack([data["X"], data["V"], data["FG"],
+                            data.get("Ee", zeros), data.get("Ef", zeros),
+                            np.full(n, 1.0 if prescribed else 0.0)])
+        meta = self._meta["sample"]
+        out = _backend.backend().run(meta["function"], sample, [self._vector, self._derived],
+                                     meta["n_out"], _backend.threads_for(n))
+        fields = dict(zip(meta["outputs"], out))
+        self._check_output(fields, data["X"])
+        return Result(fields, data, prescribed, self)
+
+    def _check_range(self, X: np.ndarray) -> None:
+        lo, hi = self._range
+        bad = ~((X > lo) & (X < hi))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
+                             f"({lo:g}, {hi:g}) m (open interval: the knee must not be fully "
+                             f"straight, lo + lu = {hi:g} m)")
+
+    def _check_output(self, fields: dict, X: np.ndarray) -> None:
+        resid = np.abs(fields["newton_residual"])
+        if not np.all(resid <= NEWTON_TOLERANCE * np.maximum(1.0, X)):
+            i = int(np.argmax(~(resid <= NEWTON_TOLERANCE)))
+            raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
+                              f"(residual {resid[i]:.3g} m)")
+        undefined_ok = fields["solvable"] == 0
+        for name, values in fields.items():
+            bad = np.isnan(values) & ~undefined_ok
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise KernelError(f"kernel produced NaN in {name} at sample {i} "
+                                  f"(X={X[i]:g}); please report this")
+
+    def __repr__(self):
+        changed = {k: v for k, v in self._values.items() if v != self._info[k].default}
+        extra = "".join(f", {k}={v:g}" for k, v in changed.items())
+        return f"Model(knee={self.knee!r}, flexor={self.flexor!r}{extra})"
+
+
+def _as_arrays(arrays: dict) -> dict[str, np.ndarray]:
+    out, n = {}, None
+    for name, value in arrays.items():
+        try:
+            a = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be a 1-D array of numbers, got {type(value).__name__}"
+                             ) from None
+        if a.ndim != 1:
+            raise InputError(f"{name} must be 1-D, got shape {a.shape}")
+        if a.size == 0:
+            raise InputError(f"{name} is empty")
+        if n is None:
+            n = a.size
+        elif a.size != n:
+            raise InputError(f"{name} has length {a.size}, but X has length {n}")
+        finite = np.isfinite(a)
+        if not finite.all():
+            i = int(np.argmax(~finite))
+            raise InputError(f"{name}[{i}] = {a[i]} is not finite")
+        out[name] = a
+    return out

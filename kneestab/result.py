@@ -1,0 +1,119 @@
+"""``Result``: the stability analysis of a trajectory, one NumPy array per quantity."""
+from __future__ import annotations
+
+import numpy as np
+
+#: field -> (unit, meaning); every field is an array of length N
+FIELDS = {
+    "knee_coordinate": ("rad", "knee coordinate q from the in-kernel Newton inversion of X(q) "
+                               "(hinge: patella angle beta)"),
+    "knee_angle": ("rad", "knee angle alpha (pi = straight)"),
+    "flexion": ("rad", "knee flexion pi - alpha"),
+    "newton_residual": ("m", "X(q) - X after the inversion"),
+    "Ge": ("1", "extensor geometric function -dl_e/dX (Eq. 3)"),
+    "Gf": ("1", "flexor geometric function dl_f/dX (Eq. 4)"),
+    "dGe_dX": ("1/m", "dGe/dX (Eq. 5)"),
+    "dGf_dX": ("1/m", "dGf/dX (Eq. 5)"),
+    "lme": ("m", "extensor muscle length"),
+    "lmf": ("m", "flexor muscle length"),
+    "vme": ("m/s", "extensor shortening velocity Ge*V"),
+    "vmf": ("m/s", "flexor shortening velocity"),
+    "fle": ("1", "extensor force-length factor (Eq. 8)"),
+    "flf": ("1", "flexor force-length factor (Eq. 8)"),
+    "fHe": ("N", "extensor force-velocity force (Eq. 6-7)"),
+    "fHf": ("N", "flexor force-velocity force (Eq. 6-7)"),
+    "fme": ("N", "maximal extensor force fl*fH (Eq. 9)"),
+    "fmf": ("N", "maximal flexor force fl*fH (Eq. 9)"),
+    "S": ("N/m", "d(Ge*fme)/dX"),
+    "B": ("N/m", "d(Gf*fmf)/dX"),
+    "case": ("", "Table 1 case 1..4"),
+    "Ee": ("1", "extensor activation used"),
+    "Ef": ("1", "flexor activation used"),
+    "a1": ("1/s", "dVdot/dV (Eq. 11)"),
+    "a2": ("1/s^2", "dVdot/dX (Eq. 11)"),
+    "solvable": ("", "some finite activation reproduces FG (extensor force > 0)"),
+    "feasible": ("", "activations in [0, 1] and (minimal mode) the Eq. 14 margin met"),
+    "stable": ("", "a1 < 0 and a2 < 0 (Eq. 13)"),
+    "FG_model": ("N", "Ge*Ee*fme - Gf*Ef*fmf (Eq. 1)"),
+}
+_INTEGER, _BOOLEAN = {"case"}, {"solvable", "feasible", "stable"}
+
+
+class Result:
+    """Fields are attributes: ``res.Ge``, ``res.S``, ``res.eig`` (N, 2) complex, ...
+
+    ``eig[:, 0]`` is the eigenvalue with the larger real part (the critical one).
+    ``case`` is int, ``solvable``/``feasible``/``stable`` are bool. ``t``, ``X``, ``V``,
+    ``FG`` are the inputs (``t`` None if not given).
+    """
+
+    def __init__(self, fields: dict, inputs: dict, prescribed: bool, model):
+        self.model = model
+        self.prescribed = prescribed
+        self.t = inputs.get("t")
+        self.X, self.V, self.FG = inputs["X"], inputs["V"], inputs["FG"]
+        self._fields = {}
+        for name, values in fields.items():
+            if name in _INTEGER:
+                values = values.astype(np.int64)
+            elif name in _BOOLEAN:
+                values = values != 0
+            self._fields[name] = values
+        self.eig = np.empty((self.X.size, 2), dtype=np.complex128)
+        self.eig[:, 0] = fields["eig1_re"] + 1j * fields["eig1_im"]
+        self.eig[:, 1] = fields["eig2_re"] + 1j * fields["eig2_im"]
+
+    def __getattr__(self, name):
+        fields = self.__dict__.get("_fields", {})
+        if name in fields:
+            return fields[name]
+        raise AttributeError(f"Result has no field {name!r}; fields: {', '.join(self.names)}")
+
+    def __len__(self):
+        return self.X.size
+
+    @property
+    def names(self) -> list[str]:
+        return [n for n in self._fields if not n.startswith("eig")]
+
+    @property
+    def max_real_eig(self) -> np.ndarray:
+        return self.eig[:, 0].real
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """Column name -> array, eigenvalues split into real and imaginary parts."""
+        out = {} if self.t is None else {"t": self.t}
+        out.update(X=self.X, V=self.V, FG=self.FG)
+        for name in self.names:
+            out[name] = self._fields[name]
+        for k in (0, 1):
+            out[f"eig{k + 1}_re"] = self.eig[:, k].real
+            out[f"eig{k + 1}_im"] = self.eig[:, k].imag
+        return out
+
+    def summary(self) -> dict:
+        """Fractions of the samples stable / feasible / both, activation ranges, max Re lambda."""
+        ok = self.stable & self.feasible
+        re = self.max_real_eig
+        finite = np.isfinite(re)
+        return {
+            "samples": len(self),
+            "fraction_stable": float(self.stable.mean()),
+            "fraction_feasible": float(self.feasible.mean()),
+            "fraction_stable_and_feasible": float(ok.mean()),
+            "fraction_case": {c: float((self.case == c).mean()) for c in (1, 2, 3, 4)},
+            "Ee_range": _range(self.Ee),
+            "Ef_range": _range(self.Ef),
+            "max_real_eigenvalue": float(re[finite].max()) if finite.any() else float("nan"),
+            "unsolvable_samples": int((~self.solvable).sum()),
+        }
+
+    def __repr__(self):
+        s = self.summary()
+        return (f"<Result {s['samples']} samples of {self.model!r}: "
+                f"stable {s['fraction_stable']:.0%}, feasible {s['fraction_feasible']:.0%}>")
+
+
+def _range(a):
+    a = a[np.isfinite(a)]
+    return (float(a.min()), float(a.max())) if a.size else (float("nan"), float("nan"))
