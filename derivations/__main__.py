@@ -59,7 +59,7 @@ def metadata(variant, prepare_fn, sample_fn, conds) -> dict:
                         "description": p.description, "source": p.source,
                         "positive": p.positive} for p in variant.parameters],
         "prepare": {"function": prepare_fn.name(), "derived": variant.derived_names,
-                    "range": ["X_min", "X_max"], "constraints": variant.constraint_messages,
+                    "range": ["X_min", "X_max"], "constraints": variant.constraints_meta,
                     "n_out": prepare_fn.numel_out(0)},
         "sample": {"function": sample_fn.name(), "inputs": SAMPLE_INPUTS,
                    "outputs": variant.sample.output_names, "n_out": sample_fn.numel_out(0),

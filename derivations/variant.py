@@ -120,26 +120,27 @@ class Variant:
         x_range = [prog.assign("X_min", self.geometry.extension_range()[0]),
                    prog.assign("X_max", self.geometry.extension_range()[1])]
         checks = self.constraints()
-        self.constraint_messages = [msg for _, msg in checks]
+        self.constraints_meta = [{"message": msg, "strict": strict} for _, msg, strict in checks]
         prog.outputs = (list(derived.values()) + x_range
-                        + [prog.assign(f"check_{i}", e) for i, (e, _) in enumerate(checks)])
+                        + [prog.assign(f"check_{i}", e) for i, (e, _, _) in enumerate(checks)])
         return prog
 
     def constraints(self):
-        """(expression that must be > 0, message): impossible parameters are rejected."""
+        """(expression, message, strict): expression > 0 (strict) or >= 0 must hold;
+        impossible parameters are rejected."""
         p = self.p
         out = list(self.geometry.constraints())
         for s, label in (("e", "extensor"), ("f", "flexor")):
             out += [
                 (p[f"fiso_{s}"] * p[f"vmax_{s}"] / 4 - p[f"pmax_{s}"],
-                 f"pmax_{s} < fiso_{s}*vmax_{s}/4 ({label} Hill curve must exist)"),
-                (p[f"fecc_{s}"] - 1, f"fecc_{s} > 1 ({label} eccentric force above isometric)"),
+                 f"pmax_{s} < fiso_{s}*vmax_{s}/4 ({label} Hill curve must exist)", True),
+                (p[f"fecc_{s}"] - 1, f"fecc_{s} > 1 ({label} eccentric force above isometric)", True),
                 (p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2 - p[f"lmin_{s}"],
-                 f"lmin_{s} < lopt_{s} - dlopt_{s}/2 ({label} ascending limb)"),
+                 f"lmin_{s} < lopt_{s} - dlopt_{s}/2 ({label} ascending limb)", True),
                 (p[f"lmax_{s}"] - p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2,
-                 f"lmax_{s} > lopt_{s} + dlopt_{s}/2 ({label} descending limb)"),
+                 f"lmax_{s} > lopt_{s} + dlopt_{s}/2 ({label} descending limb)", True),
                 (sp.pi - p[f"flexion_opt_{s}"],
-                 f"flexion_opt_{s} < pi ({label} optimum inside the knee's range)"),
+                 f"flexion_opt_{s} < pi ({label} optimum inside the knee's range)", True),
             ]
         return out
 

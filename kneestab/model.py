@@ -13,8 +13,8 @@ from .result import Result
 
 KNEES = ("hinge",)
 FLEXORS = ("mono",)
-#: |X(q) - X| accepted after the in-kernel Newton inversion (metres); machine precision is
-#: ~1e-16 m, the tests check it reaches that.
+#: |X(q) - X| / X accepted after the in-kernel Newton inversion. Newton itself converges to a
+#: few ulp (the tests check it); X(q) is evaluated to eps*(lo+lu)/X, hence the relative form.
 NEWTON_TOLERANCE = 1e-12
 
 
@@ -96,10 +96,10 @@ class Model:
                                      prep["n_out"], 1)[:, 0]
         n_derived = len(prep["derived"])
         checks = out[n_derived + 2:]
-        for value, message in zip(checks, prep["constraints"]):
-            if not value > 0:
-                raise ParameterError(f"impossible parameters: {message} is violated "
-                                     f"({self._describe(message)})")
+        for value, check in zip(checks, prep["constraints"]):
+            if not (value > 0 if check["strict"] else value >= 0):
+                raise ParameterError(f"impossible parameters: {check['message']} is violated "
+                                     f"({self._describe(check['message'])})")
         derived = out[:n_derived]
         if not np.all(np.isfinite(derived)):
             bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
@@ -166,8 +166,9 @@ class Model:
 
     def _check_output(self, fields: dict, X: np.ndarray) -> None:
         resid = np.abs(fields["newton_residual"])
-        if not np.all(resid <= NEWTON_TOLERANCE * np.maximum(1.0, X)):
-            i = int(np.argmax(~(resid <= NEWTON_TOLERANCE)))
+        bad = ~(resid <= NEWTON_TOLERANCE * np.maximum(1.0, self._range[1] / X))
+        if bad.any():
+            i = int(np.argmax(bad))
             raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
                               f"(residual {resid[i]:.3g} m)")
         undefined_ok = fields["solvable"] == 0

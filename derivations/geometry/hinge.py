@@ -97,9 +97,12 @@ def paper_forms(beta):
 
 
 def constraints():
-    """(expression > 0, message) pairs the parameters must satisfy."""
-    return [(ko - r, "r < ko (patella inside the extensor origin distance)"),
-            (ku - r, "r < ku (patella inside the tendon insertion distance)")]
+    """(expression, message, strict): expression > 0 (strict) or >= 0 must hold.
+
+    r = ku is allowed (the KneeExt defaults have it): asin(r/ku sin beta) stays defined
+    because beta < pi/2 over the whole range."""
+    return [(ko - r, "r <= ko (patella within the extensor origin distance)", False),
+            (ku - r, "r <= ku (patella within the tendon insertion distance)", False)]
 
 
 def angle_from_extension(X):

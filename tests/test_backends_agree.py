@@ -1,0 +1,109 @@
+"""SymPy (mpmath, 30 digits), CasADi's interpreter and the compiled kernel agree (DESIGN.md)."""
+from __future__ import annotations
+
+import mpmath
+import numpy as np
+import pytest
+
+from derivations.evaluate import lambdified
+from tests.conftest import random_states
+
+KEY = ("hinge", "mono")
+
+
+def _sample_matrix(X, V, FG, Ee=None, Ef=None):
+    n = len(X)
+    z = np.zeros(n)
+    pres = np.zeros(n) if Ee is None else np.ones(n)
+    return np.vstack([X, V, FG, z if Ee is None else Ee, z if Ef is None else Ef, pres])
+
+
+def _run(backend, model, sample):
+    meta = model._meta["sample"]
+    return backend.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 1)
+
+
+def _mp_reference(model, sample):
+    """The same program in mpmath at 30 digits, then rounded to double."""
+    mpmath.mp.dps = 30
+    prep = lambdified(KEY, "prepare", "mpmath")
+    samp = lambdified(KEY, "sample", "mpmath")
+    p = [mpmath.mpf(v) for v in model._vector]
+    d = prep(params=p)[:len(model._meta["prepare"]["derived"])]
+    cols = []
+    for col in sample.T:
+        out = samp(sample=[mpmath.mpf(float(x)) for x in col], params=p, derived=d)
+        cols.append([float(x) for x in out])
+    return np.array(cols).T
+
+
+def _states(model, rng, n):
+    """Random states plus the branch switches: v = 0 exactly and each force-length corner."""
+    X, V, FG = random_states(model, rng, n)
+    V[:4] = 0.0                                   # Hill branch switch at v = 0 ...
+    V[4:8] = np.array([1e-9, -1e-9, 1e-6, -1e-6])  # ... and just either side
+    return X, V, FG
+
+
+def _near_corner_states(model, variant):
+    """X placed just below and above each force-length corner of the extensor and flexor."""
+    X = np.linspace(0.6, model.valid_range[1] - 0.01, 4001)
+    res = model.evaluate(X, np.zeros_like(X), np.full_like(X, 800.0))
+    picks = []
+    for s, lengths in (("e", res.lme), ("f", res.lmf)):
+        p = model.params
+        corners = [p[f"lmin_{s}"], p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2,
+                   p[f"lopt_{s}"] + p[f"dlopt_{s}"] / 2, p[f"lmax_{s}"]]
+        for c in corners:
+            crossing = np.flatnonzero(np.diff(np.sign(lengths - c)))
+            for i in crossing[:1]:
+                picks += [X[i], X[i + 1]]          # one sample either side of the corner
+    return np.array(picks)
+
+
+@pytest.mark.parametrize("prescribed", [False, True])
+def test_three_backends_agree(model, compiled, interpreter, rng, prescribed):
+    X, V, FG = _states(model, rng, 40)
+    Ee = rng.uniform(0, 1, X.size) if prescribed else None
+    Ef = rng.uniform(0, 1, X.size) if prescribed else None
+    sample = _sample_matrix(X, V, FG, Ee, Ef)
+    c = _run(compiled, model, sample)
+    i = _run(interpreter, model, sample)
+    ref = _mp_reference(model, sample)
+    names = model._meta["sample"]["outputs"]
+    for k, name in enumerate(names):
+        scale = max(1.0, np.nanmax(np.abs(ref[k])))
+        np.testing.assert_allclose(c[k], i[k], rtol=1e-13, atol=1e-13 * scale, err_msg=name)
+        np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
+
+
+def test_backends_agree_either_side_of_force_length_corners(model, variant, compiled, interpreter):
+    X = _near_corner_states(model, variant)
+    assert X.size >= 4, "the default knee bend should cross some force-length corners"
+    sample = _sample_matrix(X, np.zeros_like(X), np.full_like(X, 800.0))
+    c, i, ref = _run(compiled, model, sample), _run(interpreter, model, sample), _mp_reference(model, sample)
+    for k, name in enumerate(model._meta["sample"]["outputs"]):
+        scale = max(1.0, np.nanmax(np.abs(ref[k])))
+        np.testing.assert_allclose(c[k], i[k], rtol=1e-13, atol=1e-13 * scale, err_msg=name)
+        np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
+
+
+def test_prepare_agrees_with_sympy(model, compiled, interpreter):
+    meta = model._meta["prepare"]
+    col = model._vector[:, None]
+    c = compiled.run(meta["function"], col, [], meta["n_out"], 1)[:, 0]
+    i = interpreter.run(meta["function"], col, [], meta["n_out"], 1)[:, 0]
+    mpmath.mp.dps = 30
+    ref = np.array([float(x) for x in lambdified(KEY, "prepare", "mpmath")(
+        params=[mpmath.mpf(v) for v in model._vector])])
+    np.testing.assert_allclose(c, i, rtol=1e-14)
+    np.testing.assert_allclose(c, ref, rtol=1e-12)
+
+
+def test_threads_give_identical_results(model, compiled, rng):
+    X, V, FG = random_states(model, rng, 50_001)
+    sample = _sample_matrix(X, V, FG)
+    meta = model._meta["sample"]
+    one = compiled.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 1)
+    two = compiled.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 2)
+    np.testing.assert_array_equal(one, two)

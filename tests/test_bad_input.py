@@ -1,0 +1,108 @@
+"""Bad input raises kneestab's own ValueError subclasses naming the problem (issue §4)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import kneestab
+from kneestab import InputError, ParameterError, RangeError
+
+t, X, V, FG = kneestab.knee_bend(50)
+
+
+@pytest.mark.parametrize("bad,match", [
+    (dict(X=X[:-1]), r"X has length 49|has length"),
+    (dict(V=V[:-1]), r"V has length 49, but X has length 50"),
+    (dict(FG=np.c_[FG, FG]), r"FG must be 1-D, got shape \(50, 2\)"),
+    (dict(X=X.reshape(5, 10)), r"X must be 1-D"),
+    (dict(X=np.array([])), r"X is empty"),
+    (dict(X="abc"), r"X must be a 1-D array of numbers"),
+])
+def test_shapes(model, bad, match):
+    args = {**dict(X=X, V=V, FG=FG), **bad}
+    with pytest.raises(InputError, match=match):
+        model.evaluate(**args)
+
+
+@pytest.mark.parametrize("name", ["X", "V", "FG"])
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_non_finite_values_name_field_and_index(model, name, value):
+    arrays = dict(X=X.copy(), V=V.copy(), FG=FG.copy())
+    arrays[name][7] = value
+    with pytest.raises(InputError, match=rf"{name}\[7\] = {value} is not finite"):
+        model.evaluate(**arrays)
+
+
+def test_non_finite_activation_and_time(model):
+    Ee, Ef = np.full(50, 0.5), np.full(50, 0.1)
+    Ef[3] = np.nan
+    with pytest.raises(InputError, match=r"Ef\[3\]"):
+        model.evaluate(X, V, FG, Ee=Ee, Ef=Ef)
+    with pytest.raises(InputError, match="both Ee and Ef"):
+        model.evaluate(X, V, FG, Ee=Ee)
+    with pytest.raises(InputError, match=r"t must increase strictly; t\[9\]"):
+        tt = t.copy()
+        tt[10] = tt[9]
+        model.evaluate(X, V, FG, t=tt)
+
+
+@pytest.mark.parametrize("x", [0.86, 0.9, 1.5, 0.0, -0.1])
+def test_X_outside_range(model, x):
+    XX = X.copy()
+    XX[12] = x
+    with pytest.raises(RangeError, match=r"X\[12\] = .* outside the hinge knee's range \(0, 0.86\)"):
+        model.evaluate(XX, V, FG)
+
+
+def test_range_error_is_a_value_error(model):
+    with pytest.raises(ValueError):
+        model.evaluate([0.9], [0.0], [700.0])
+
+
+def test_unknown_parameter(model):
+    with pytest.raises(ParameterError, match=r"unknown parameter 'fiso' .*known: m, g, lo"):
+        model.with_params(fiso=1.0)
+    with pytest.raises(ParameterError, match=r"did you mean 'lo'"):
+        kneestab.Model(LO=0.4)
+
+
+@pytest.mark.parametrize("name,value,match", [
+    ("lo", float("nan"), "must be finite"),
+    ("m", float("inf"), "must be finite"),
+    ("lo", -0.43, r"lo must be > 0 \(m\)"),
+    ("fiso_e", 0.0, "fiso_e must be > 0"),
+    ("stiffness_margin", -1.0, "stiffness_margin must be >= 0"),
+    ("r", "wide", "must be a number"),
+])
+def test_non_finite_or_negative_parameters(model, name, value, match):
+    with pytest.raises(ParameterError, match=match):
+        model.with_params(**{name: value})
+
+
+@pytest.mark.parametrize("changes,match", [
+    ({"pmax_e": 18000 * 0.8 / 4}, r"pmax_e < fiso_e\*vmax_e/4 .* violated \(fiso_e=18000, vmax_e=0.8, pmax_e=3600\)"),
+    ({"pmax_f": 2000.0}, r"pmax_f < fiso_f\*vmax_f/4"),
+    ({"r": 0.09}, r"r <= ku .*\(ku=0.08, r=0.09\)"),
+    ({"r": 0.5, "ku": 0.6}, r"r <= ko"),
+    ({"fecc_e": 1.0}, r"fecc_e > 1"),
+    ({"lmin_e": 0.09}, r"lmin_e < lopt_e - dlopt_e/2"),
+    ({"lmax_f": 0.1}, r"lmax_f > lopt_f \+ dlopt_f/2"),
+    ({"flexion_opt_e": 3.5}, r"flexion_opt_e < pi"),
+])
+def test_impossible_parameters(model, changes, match):
+    with pytest.raises(ParameterError, match=match):
+        model.with_params(**changes)
+
+
+def test_unknown_variant():
+    with pytest.raises(ParameterError, match="unknown knee 'ball'"):
+        kneestab.Model(knee="ball")
+    with pytest.raises(ParameterError, match="unknown flexor 'tri'"):
+        kneestab.Model(flexor="tri")
+
+
+def test_infeasible_instants_are_data_not_errors(model):
+    """Very large FG needs Ee > 1: feasible is False, no exception."""
+    res = model.evaluate(X, V, FG * 20)
+    assert not res.feasible.all()
+    assert np.isfinite(res.Ee).all()
