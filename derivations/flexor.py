@@ -1,4 +1,4 @@
-"""Flexor arrangements (MODEL.md §3.3): how the flexor force depends on the state.
+"""Flexor arrangements (paper Sect. 2.3): how the flexor force depends on the state.
 
 A flexor module gives the maximal flexor force ``fmf`` as a SymPy expression of the abstract
 functions G_f(X) and l_mf(X), so ``B = d(G_f fmf)/dX`` follows by the chain rule.

@@ -37,7 +37,8 @@ def conditions(variant: Variant) -> dict[str, str]:
         "a2": r"a_2 = \frac{\partial \dot V}{\partial X} = " + _tex((Ee_sym * S - Ef_sym * B)
                                                                    / variant.p["m"], names),
         "eom": r"\dot V = " + _tex(A.rhs, names),
-        "eq14": (_tex(Ee_sym * S - Ef_sym * B, names) + r" < 0"
+        "eq14": (sp.latex(sp.Add(Ee_sym * S, -Ef_sym * B, evaluate=False), order="none")
+                 + r" < 0"
                  + r"\quad\text{(with margin: } \le -k_{\mathrm{margin}}\text{)}"),
         "case": r"\text{case} = " + _tex(table1_case(S, B), names),
         "eigenvalues": r"\lambda_{1,2} = \frac{a_1}{2} \pm \sqrt{\frac{a_1^2}{4} + a_2}",

@@ -1,4 +1,4 @@
-"""Hill-type muscle (MODEL.md §4; Wagner & Blickhan 2003, Eq. 6-9).
+"""Hill-type muscle (Wagner & Blickhan 2003, Eq. 6-9).
 
 The curves are SymPy ``Function`` classes, as in ``sympy.physics.biomechanics``:
 they print as compact operators in LaTeX (``f_{H,e}(v_e)``), differentiate
@@ -63,7 +63,7 @@ def physiological_from_abc():
 
 
 def abc_from_physiological():
-    """(a, b, c) from (fiso, vmax, pmax) (MODEL §4).
+    """(a, b, c) from (fiso, vmax, pmax).
 
     With kappa = a/fiso: a = kappa*fiso, b = kappa*vmax, c = kappa*(1+kappa)*fiso*vmax,
     and pmax/(fiso*vmax) = kappa*(sqrt(1+kappa) - sqrt(kappa))**2.  Writing

@@ -1,4 +1,4 @@
-"""The model parameters: names, defaults, units and sources (MODEL.md §8).
+"""The model parameters: names, defaults, units and sources (README: Parameters).
 
 Every parameter is a kernel *input*; nothing here is folded into generated code.
 The table is written to ``generated/<variant>.json`` so the runtime can read it
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 KNEEEXT = "KneeExt-Elastic defaults (github.com/haripen/KneeExt)"
-ASSUMED = "[A] assumed default, no published value found"
+ASSUMED = "[A] assumed, no published value found"
 
 
 @dataclass(frozen=True)
@@ -69,9 +69,9 @@ FLEXOR = _muscle("f", "flexor", 6000.0, 1.0, 760.0, 0.10, 0.012, 0.044, 0.156,
 
 ANALYSIS = [
     Parameter("stiffness_margin", 100.0, "N/m",
-              "required net restoring stiffness -m*a2 of the minimal activations (MODEL §5); "
+              "required net restoring stiffness -m*a2 of the minimal activations; "
               "0 gives the paper's Eq. 15-16 exactly, whose case-1 solution has a2 = 0",
-              "[A] analysis setting, about 1% of a typical |Ee*S|", r"k_{\mathrm{margin}}",
+              "[A] analysis setting, about 1% of a typical Ee*S", r"k_{\mathrm{margin}}",
               positive=False),
 ]
 

@@ -2,7 +2,7 @@
 
 A kernel is a list of steps, each defining one symbol from inputs and earlier symbols.
 Keeping intermediate quantities (G_e, f_me, S, ...) as symbols keeps each SymPy expression
-small (DESIGN.md fact 11) and lets the backends share them: CasADi's graph then does the
+small (SymPy slows down badly on large expressions) and lets the backends share them: CasADi's graph then does the
 common-subexpression work. One program has three executors: CasADi SX (``to_casadi``),
 NumPy and mpmath (``evaluate``).
 """
@@ -17,7 +17,7 @@ class Select(sp.Function):
     """Inert ``if cond then a else b`` (printed as CasADi ``if_else`` / ``numpy.where``).
 
     Used instead of ``Piecewise`` for the case logic of Table 1: a ``Piecewise`` whose
-    condition holds another ``Piecewise`` can make SymPy hang (DESIGN.md fact 11).
+    condition holds another ``Piecewise`` can make SymPy hang.
     """
     nargs = 3
     is_real = True  # only ever selects between real values
@@ -59,7 +59,7 @@ class Assign:
 class Newton:
     """``symbol := root of residual(symbol)`` by a fixed number of Newton steps from ``guess``.
 
-    Unrolled in the kernel (an SX ``rootfinder`` cannot be code-generated, DESIGN.md fact 12);
+    Unrolled in the kernel (an SX ``rootfinder`` cannot be code-generated);
     the step count is chosen so the residual reaches machine precision over the valid range,
     which the tests check.
     """

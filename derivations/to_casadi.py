@@ -4,7 +4,7 @@ A direct tree walk rather than ``lambdify(modules=casadi)`` with a printer: it m
 ``Piecewise``/``Select`` to ``if_else``, ``Max``/``Min`` to ``fmax``/``fmin``, logic to
 ``logic_and``/..., and it memoises sub-trees so a sub-expression used twice becomes one SX
 node (a string-printed lambda would rebuild it). ``DiracDelta``/``Heaviside`` are refused:
-branches must be ``Piecewise`` (DESIGN.md fact 1).
+branches must be ``Piecewise``.
 """
 from __future__ import annotations
 
@@ -55,10 +55,12 @@ def _power(base, exponent: sp.Expr):
 
 
 def to_casadi(expr: sp.Expr, env: dict, memo: dict | None = None):
-    """Convert ``expr``; ``env`` maps SymPy symbols to SX expressions."""
+    """Convert ``expr`` (a scalar, boolean or matrix); ``env`` maps SymPy symbols to SX."""
     memo = {} if memo is None else memo
 
     def walk(e):
+        if isinstance(e, sp.MatrixBase):  # mutable matrices are unhashable: no memo
+            return ca.blockcat([[walk(x) for x in e.row(i)] for i in range(e.rows)])
         if e in env:
             return env[e]
         if e in memo:
@@ -74,9 +76,9 @@ def to_casadi(expr: sp.Expr, env: dict, memo: dict | None = None):
             return ca.SX(1)
         if e is sp.false:
             return ca.SX(0)
+        if e in (sp.oo, -sp.oo, sp.zoo, sp.nan):
+            raise UnsupportedExpression(f"non-finite constant {e} (use UNDEFINED on purpose)")
         if e.is_Number or isinstance(e, sp.NumberSymbol):
-            if e in (sp.oo, -sp.oo, sp.zoo, sp.nan):
-                raise UnsupportedExpression(f"non-finite constant {e}")
             return ca.SX(float(e))
         if isinstance(e, (sp.DiracDelta, sp.Heaviside)):
             raise UnsupportedExpression(f"{e.func.__name__} is forbidden: use Piecewise")
@@ -118,7 +120,7 @@ def to_casadi(expr: sp.Expr, env: dict, memo: dict | None = None):
             return walk(e.doit(deep=False))
         raise UnsupportedExpression(f"no CasADi translation for {e.func.__name__}: {e}")
 
-    return walk(sp.sympify(expr))
+    return walk(expr if isinstance(expr, sp.MatrixBase) else sp.sympify(expr))
 
 
 def run_program(program: Program, inputs: dict[str, ca.SX]) -> dict[sp.Symbol, ca.SX]:

@@ -1,4 +1,4 @@
-"""A model variant (knee geometry x flexor) as two kernels (MODEL.md §2, §4, §5).
+"""A model variant (knee geometry x flexor) as two kernels (paper Eq. 1-16).
 
 ``prepare(params) -> derived``: parameter-only work done once per parameter set (Hill
 constants from fiso/vmax/pmax, eccentric constants, path lengths at the optimum angles,
@@ -154,7 +154,7 @@ class Variant:
         prog = Program(f"{self.name}_sample",
                        [("sample", sample), ("params", list(p.values())), ("derived", derived_syms)])
 
-        # Geometry by virtual work (MODEL §2), chain rule through the knee coordinate q.
+        # Geometry by virtual work, chain rule through the knee coordinate q.
         q = geo.coordinate_from_extension(prog, Xs, dsym)
         qq = sp.Symbol("q", real=True)
         Xq, le, lf = (sp.Function(n)(qq) for n in ("X", "l_e", "l_f"))
@@ -184,7 +184,7 @@ class Variant:
         out["flexion"] = prog.assign("flexion", geo.flexion(q))
         out["newton_residual"] = prog.assign("newton_residual", vals["X"] - Xs)
 
-        # Muscles (MODEL §4): rigid tendon, length offset from the optimum angle.
+        # Muscles (Eq. 6-9): rigid tendon, length offset from the optimum angle.
         out["lme"] = prog.assign("lme", p["lopt_e"] + vals["le"] - dsym["lpath_opt_e"])
         out["lmf"] = prog.assign("lmf", p["lopt_f"] + vals["lf"] - dsym["lpath_opt_f"])
         out["vme"] = prog.assign("vme", out["Ge"] * Vs)

@@ -1,4 +1,4 @@
-"""Command line: ``kneestab build | demo`` (also ``python -m kneestab``)."""
+"""Command line: ``kneestab build | params | demo`` (also ``python -m kneestab``)."""
 from __future__ import annotations
 
 import argparse
@@ -39,7 +39,7 @@ def _demo(args) -> int:
     t, X, V, FG = knee_bend(args.samples, m=model.params["m"], g=model.params["g"])
     res = model.evaluate(X, V, FG, t=t)
     summary = res.summary()
-    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m (MODEL.md §8)")
+    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m (README: Parameters)")
     print(_format_summary(model, summary))
     out = Path(args.out)
     fig = trajectory_figure(res)
@@ -51,11 +51,30 @@ def _demo(args) -> int:
     return 0
 
 
+def parameter_table(knee: str = "hinge", flexor: str = "mono") -> str:
+    """Markdown table of every parameter: name, default, unit, meaning, source."""
+    from . import Model
+    rows = ["| name | default | unit | meaning | source |", "|---|---|---|---|---|"]
+    for info in Model(knee, flexor).parameter_info.values():
+        rows.append(f"| `{info.name}` | {info.default:.6g} | {info.unit} | {info.description} "
+                    f"| {info.source} |")
+    return "\n".join(rows)
+
+
+def _params(args) -> int:
+    print(parameter_table(args.knee, args.flexor))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("build", help="compile the kernels (once, into the cache)").set_defaults(
         func=_build)
+    params = sub.add_parser("params", help="table of parameters, defaults, units, sources")
+    params.add_argument("--knee", default="hinge")
+    params.add_argument("--flexor", default="mono")
+    params.set_defaults(func=_params)
     demo = sub.add_parser("demo", help="default knee bend with the hinge model")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.add_argument("--samples", type=int, default=600, help="samples over one cycle")

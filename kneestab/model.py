@@ -37,7 +37,7 @@ def _variant_meta(knee: str, flexor: str) -> dict:
 
 
 class Model:
-    """A knee-bend model (MODEL.md §2-5): ``Model(knee="hinge", flexor="mono")``.
+    """A knee-bend model (Wagner & Blickhan 2003, Eq. 1-16): ``Model(knee="hinge", flexor="mono")``.
 
     Parameters are SI (lengths m, forces N, angles rad); ``Model.parameter_info`` lists
     unit, default and source of each. ``with_params(**changes)`` returns a new model.

@@ -1,4 +1,4 @@
-"""Prescribed trajectories (MODEL.md §8)."""
+"""Prescribed trajectories (README: Parameters)."""
 from __future__ import annotations
 
 import numpy as np

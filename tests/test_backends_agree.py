@@ -1,4 +1,4 @@
-"""SymPy (mpmath, 30 digits), CasADi's interpreter and the compiled kernel agree (DESIGN.md)."""
+"""SymPy (mpmath, 30 digits), CasADi's interpreter and the compiled kernel agree."""
 from __future__ import annotations
 
 import mpmath

@@ -1,4 +1,4 @@
-"""Hinge knee with patella (MODEL.md §3.1): virtual work vs the paper's Eq. 3-5, facts of §9."""
+"""Hinge knee with patella : virtual work vs the paper's Eq. 3-5 and reference values."""
 from __future__ import annotations
 
 import math
@@ -91,7 +91,7 @@ def test_geometric_functions_increase_with_X(model):
 
 
 def test_facts_at_60_degrees_flexion(model):
-    """MODEL §9: beta = 42.45 deg, extensor moment arm 3.97 cm, Ge = 0.185."""
+    """At the defaults: beta = 42.45 deg, extensor moment arm 3.97 cm, Ge = 0.185."""
     lo, lu = model.params["lo"], model.params["lu"]
     X = math.sqrt(lo**2 + lu**2 - 2 * lo * lu * math.cos(math.radians(120)))
     res = model.evaluate([X], [0.0], [700.0])
@@ -102,7 +102,7 @@ def test_facts_at_60_degrees_flexion(model):
 
 
 def test_kneeext_Ge_at_130_degrees():
-    """MODEL §9: KneeExt defaults give Ge(alpha = 130 deg) = 0.1965."""
+    """KneeExt defaults give Ge(alpha = 130 deg) = 0.1965."""
     m = kneestab.Model().with_params(lo=0.52, lu=0.45, ko=0.52, ku=0.06, r=0.06)
     X = math.sqrt(0.52**2 + 0.45**2 - 2 * 0.52 * 0.45 * math.cos(math.radians(130)))
     assert m.evaluate([X], [0.0], [700.0]).Ge[0] == pytest.approx(0.1965, abs=5e-5)

@@ -1,4 +1,4 @@
-"""Hill force-velocity and force-length (MODEL.md §4, Eq. 6-9)."""
+"""Hill force-velocity and force-length (Eq. 6-9)."""
 from __future__ import annotations
 
 import math
@@ -17,7 +17,7 @@ def test_eccentric_branch_continuous_in_value_and_slope():
     ecc = mu.eccentric(mu.v, A, B, C)
     assert sp.simplify((ecc - conc).subs(mu.v, 0)) == 0
     assert sp.simplify(sp.diff(ecc - conc, mu.v).subs(mu.v, 0)) == 0
-    # the published closed forms of MODEL §4
+    # the closed forms quoted in the README
     fiso = mu.c / mu.b - mu.a
     assert sp.simplify(B - (mu.fecc * fiso - fiso) * mu.b**2 / mu.c) == 0
     assert sp.simplify(C - (mu.fecc * fiso - fiso) ** 2 * mu.b**2 / mu.c) == 0
@@ -35,7 +35,7 @@ def test_eccentric_asymptote_and_monotonic():
 
 
 def test_kneeext_conversions():
-    """MODEL §9: a=5000 N, b=0.1 m/s, c=4186 W -> 36860 N, 0.7372 m/s, 1792.6 W."""
+    """KneeExt: a=5000 N, b=0.1 m/s, c=4186 W -> 36860 N, 0.7372 m/s, 1792.6 W."""
     f_iso, v_max, p_max = mu.physiological_from_abc()
     vals = {mu.a: 5000, mu.b: 0.1, mu.c: 4186}
     assert float(f_iso.subs(vals)) == pytest.approx(36860.0)
@@ -57,7 +57,7 @@ def test_inverse_conversion_round_trip(fiso, vmax, pmax):
 
 
 def test_default_extensor_constants_match_kneeext():
-    """MODEL §8: a = 7920.6, b = 0.3520, c = 9124.8 (rounded in the table)."""
+    """KneeExt-Elastic extensor: a = 7920.6, b = 0.3520, c = 9124.8 (rounded in the table)."""
     a, b, c = mu.abc_from_physiological()
     phys = {mu.fiso: 18000, mu.vmax: 0.8, mu.pmax: 1825}
     assert float(a.subs(phys)) == pytest.approx(7920.6, rel=1e-4)

@@ -1,4 +1,4 @@
-"""Hinge knee with a point patella (Sust et al. 1997; MODEL.md §3.1; paper Fig. 1, Eq. 3-4).
+"""Hinge knee with a point patella (Sust et al. 1997; paper Fig. 1, Eq. 3-4).
 
 Femur frame: knee centre K at the origin, x anterior, y proximal, hip H = (0, lo).
 The knee angle alpha is pi for the straight leg; the shank points along
@@ -27,7 +27,7 @@ PARAMETERS = [
               KNEEEXT, r"k_o"),
     Parameter("ku", 0.08, "m", "knee centre to the patellar-tendon insertion along the shank",
               KNEEEXT, r"k_u"),
-    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (r < ku, r < ko)",
+    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (r <= ku, r <= ko)",
               KNEEEXT, r"r"),
     Parameter("kof", 0.43, "m", "knee centre to the flexor origin along the thigh axis",
               "[A] assumed default", r"k_{of}"),

@@ -1,0 +1,92 @@
+"""generated/ is in sync with derivations/, verified at load, and shipped in the wheel."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import kneestab
+from kneestab import ArtefactError, backend
+
+ROOT = Path(__file__).resolve().parents[1]
+GENERATED = ROOT / "generated"
+
+
+def test_generated_is_in_sync_with_derivations(tmp_path):
+    """Re-derive into a temporary folder: every artefact byte-identical (make derive)."""
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    subprocess.run([sys.executable, "-m", "derivations", str(tmp_path)], cwd=ROOT, env=env,
+                   check=True, capture_output=True)
+    fresh = json.loads((tmp_path / "manifest.json").read_text())
+    committed = json.loads((GENERATED / "manifest.json").read_text())
+    assert fresh["sources"] == committed["sources"], "derivations/ changed: run `make derive`"
+    assert fresh["artefacts"] == committed["artefacts"], "generated/ is stale: run `make derive`"
+    for name in fresh["artefacts"]:
+        assert (tmp_path / name).read_bytes() == (GENERATED / name).read_bytes(), name
+    for lib in ("sympy", "casadi"):
+        assert fresh["versions"][lib] == committed["versions"][lib]
+
+
+def test_manifest_hashes_match_files():
+    manifest = json.loads((GENERATED / "manifest.json").read_text())
+    for name, digest in manifest["artefacts"].items():
+        assert hashlib.sha256((GENERATED / name).read_bytes()).hexdigest() == digest
+    for name, digest in manifest["sources"].items():
+        assert hashlib.sha256((ROOT / name).read_bytes()).hexdigest() == digest
+
+
+def test_corrupt_artefact_is_refused(tmp_path):
+    shutil.copytree(GENERATED, tmp_path / "g")
+    target = tmp_path / "g" / "kneestab_kernels.c"
+    target.write_bytes(target.read_bytes().replace(b"sqrt", b"sqrf", 1))
+    with pytest.raises(ArtefactError, match="does not match its manifest hash"):
+        backend.Artefacts(tmp_path / "g")
+    (tmp_path / "g" / "manifest.json").write_text("{not json")
+    with pytest.raises(ArtefactError, match="cannot read"):
+        backend.Artefacts(tmp_path / "g")
+
+
+def test_latex_conditions_are_available():
+    names = kneestab.latex_names()
+    for name in ("Ge", "Gf", "S", "B", "a1", "a2", "eq14", "Ee", "Ef", "eigenvalues", "case"):
+        assert name in names
+    assert r"\frac{\partial (G_e f_{me})}{\partial X}" in kneestab.latex("S")
+    eq14 = kneestab.latex("eq14")
+    assert "E_{e}" in eq14 and "- B E_{f} < 0" in eq14
+    assert r"\sin{\left(\beta \right)}" in kneestab.latex("Ge")
+    with pytest.raises(KeyError, match="no LaTeX condition 'nope'"):
+        kneestab.latex("nope")
+
+
+def test_latex_document_compiles_if_latex_present(tmp_path):
+    if shutil.which("pdflatex") is None:
+        pytest.skip("pdflatex not installed")
+    shutil.copy(GENERATED / "hinge_mono.tex", tmp_path)
+    subprocess.run(["pdflatex", "-interaction=nonstopmode", "hinge_mono.tex"], cwd=tmp_path,
+                   check=True, capture_output=True)
+
+
+@pytest.mark.slow
+def test_wheel_ships_generated_files(tmp_path):
+    """`pip install .` (not only editable) must find the kernels: they are in the wheel.
+
+    sdist first, then the wheel from the sdist (what `python -m build` does): both carry them,
+    and nothing is written into the source tree."""
+    out = subprocess.run([sys.executable, "-m", "build", "--outdir", str(tmp_path), str(ROOT)],
+                         capture_output=True, text=True)
+    if out.returncode != 0 and "No module named build" in out.stderr:
+        pytest.skip("python -m build not installed")
+    assert out.returncode == 0, out.stderr[-2000:]
+    wheel = next(tmp_path.glob("kneestab-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    manifest = json.loads((GENERATED / "manifest.json").read_text())
+    for name in list(manifest["artefacts"]) + ["manifest.json", "__init__.py"]:
+        assert f"kneestab/_generated/{name}" in names, name
+    assert "kneestab/csrc/batch.c" in names
