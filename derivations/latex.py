@@ -22,12 +22,19 @@ def conditions(variant: Variant) -> dict[str, str]:
     q = sp.Symbol(geo.coordinate_name, real=True)
     vw = variant.virtual_work
     coord = sp.latex(q)
+    # display the knee angle and X as symbols where they appear inside longer formulas
+    alpha, X = sp.Symbol("alpha", real=True), sp.Symbol("X", positive=True)
+    angle = {geo.knee_angle(q): alpha}
+    X_of_alpha = geo.leg_extension(q).subs(angle)
+    compact = {**angle, sp.sqrt(sp.trigsimp(sp.expand(X_of_alpha**2))): X}
+    paper = {k: sp.simplify(v.subs(angle)).subs(compact) for k, v in geo.paper_forms(q).items()}
     out = {
-        "X": r"X = " + _tex(geo.leg_extension(q), names),
+        "alpha": r"\alpha = " + _tex(geo.knee_angle(q), names),
+        "X": r"X = " + _tex(X_of_alpha, names),
         "Ge": (r"G_e = -\frac{\mathrm{d} l_e/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
-               + coord + r"} = " + _tex(geo.paper_forms(q)["Ge"], names)),
+               + coord + r"} = " + _tex(paper["Ge"], names)),
         "Gf": (r"G_f = \frac{\mathrm{d} l_f/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
-               + coord + r"} = " + _tex(geo.paper_forms(q)["Gf"], names)),
+               + coord + r"} = " + _tex(paper["Gf"], names)),
         "dGe_dX": r"\frac{\partial G_e}{\partial X} = " + _tex(vw["dGe_dX"], names),
         "fme": r"f_{me} = " + _tex(A.fme, names),
         "fmf": r"f_{mf} = " + _tex(A.fmf, names),

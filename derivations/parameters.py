@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-KNEEEXT = "KneeExt-Elastic defaults (github.com/haripen/KneeExt)"
-ASSUMED = "[A] assumed, no published value found"
+KNEEEXT = "KneeExt-Elastic defaults"  # github.com/haripen/KneeExt (Sust et al. 1997)
+ASSUMED = "[A]"  # assumed: no published value found
 
 
 @dataclass(frozen=True)
@@ -39,20 +39,20 @@ def _muscle(suffix, label, fiso, vmax, pmax, lopt, dlopt, lmin, lmax, flexion_op
                   rf"f_{{\mathrm{{iso}},{s}}}"),
         Parameter(f"vmax_{s}", vmax, "m/s", f"{label}: maximal shortening velocity", source_fv,
                   rf"v_{{\max,{s}}}"),
-        Parameter(f"pmax_{s}", pmax, "W", f"{label}: maximal power (< fiso*vmax/4)", source_fv,
+        Parameter(f"pmax_{s}", pmax, "W", f"{label}: maximal power (< fiso·vmax/4)", source_fv,
                   rf"p_{{\max,{s}}}"),
         Parameter(f"fecc_{s}", 1.5, "1", f"{label}: eccentric force asymptote / fiso",
-                  "[P] Wagner & Blickhan 2003, Sect. 3", rf"f_{{\mathrm{{ecc}},{s}}}"),
+                  "[P] Sect. 3", rf"f_{{\mathrm{{ecc}},{s}}}"),
         Parameter(f"lopt_{s}", lopt, "m", f"{label}: optimal muscle length", source_fl,
                   rf"l_{{\mathrm{{opt}},{s}}}"),
-        Parameter(f"dlopt_{s}", dlopt, "m", f"{label}: width of the force-length plateau",
+        Parameter(f"dlopt_{s}", dlopt, "m", f"{label}: width of the force–length plateau",
                   ASSUMED, rf"\Delta l_{{\mathrm{{opt}},{s}}}"),
         Parameter(f"lmin_{s}", lmin, "m", f"{label}: shortest length producing force",
                   ASSUMED, rf"l_{{\min,{s}}}"),
         Parameter(f"lmax_{s}", lmax, "m", f"{label}: longest length producing force",
                   ASSUMED, rf"l_{{\max,{s}}}"),
         Parameter(f"flexion_opt_{s}", flexion_opt, "rad",
-                  f"{label}: knee flexion angle at which the muscle is at lopt",
+                  f"{label}: knee flexion at which the muscle is at lopt",
                   ASSUMED, rf"\varphi_{{\mathrm{{opt}},{s}}}"),
     ]
 
@@ -63,15 +63,14 @@ BODY = [
 ]
 
 EXTENSOR = _muscle("e", "extensor", 18000.0, 0.80, 1825.0, 0.09, 0.0108, 0.0396, 0.1404,
-                   math.radians(60.0), KNEEEXT, f"lopt: {KNEEEXT}; rest {ASSUMED}")
+                   math.radians(60.0), KNEEEXT, KNEEEXT)
 FLEXOR = _muscle("f", "flexor", 6000.0, 1.0, 760.0, 0.10, 0.012, 0.044, 0.156,
                  math.radians(40.0), ASSUMED, ASSUMED)
 
 ANALYSIS = [
     Parameter("stiffness_margin", 100.0, "N/m",
-              "required net restoring stiffness -m*a2 of the minimal activations; "
-              "0 gives the paper's Eq. 15-16 exactly, whose case-1 solution has a2 = 0",
-              "[A] analysis setting, about 1% of a typical Ee*S", r"k_{\mathrm{margin}}",
+              "required net restoring stiffness −m·a2 of the minimal activations; "
+              "0 = Eq. 15–16 exactly", "[A] analysis setting", r"k_{\mathrm{margin}}",
               positive=False),
 ]
 

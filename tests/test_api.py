@@ -82,3 +82,12 @@ def test_cli_reports_errors_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "kneestab", "demo", "--out", str(tmp_path),
                           "--samples", "0"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.startswith("kneestab: error:")
+
+
+def test_readme_parameter_table_is_current():
+    """The README's table is `python -m kneestab params`: defaults, units, sources documented."""
+    from pathlib import Path
+
+    from kneestab.cli import parameter_table
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert parameter_table() in readme

@@ -16,7 +16,7 @@ import math
 
 import sympy as sp
 
-from ..parameters import KNEEEXT, Parameter
+from ..parameters import ASSUMED, KNEEEXT, Parameter
 from ..program import Program
 
 NAME = "hinge"
@@ -27,12 +27,12 @@ PARAMETERS = [
               KNEEEXT, r"k_o"),
     Parameter("ku", 0.08, "m", "knee centre to the patellar-tendon insertion along the shank",
               KNEEEXT, r"k_u"),
-    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (r <= ku, r <= ko)",
+    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (= 0.37/2π; r ≤ ku, r ≤ ko)",
               KNEEEXT, r"r"),
     Parameter("kof", 0.43, "m", "knee centre to the flexor origin along the thigh axis",
-              "[A] assumed default", r"k_{of}"),
+              ASSUMED, r"k_{of}"),
     Parameter("kuf", 0.04, "m", "knee centre to the flexor insertion along the shank axis",
-              "[A] assumed default", r"k_{uf}"),
+              ASSUMED, r"k_{uf}"),
 ]
 lo, lu, ko, ku, r, kof, kuf = (p.symbol for p in PARAMETERS)
 
@@ -148,4 +148,5 @@ class Geometry:
     flexor_path = staticmethod(flexor_path)
     constraints = staticmethod(constraints)
     paper_forms = staticmethod(paper_forms)
+    knee_angle = staticmethod(knee_angle)
     points = staticmethod(points)
