@@ -223,14 +223,16 @@ class Variant:
         prog.assign("FG_model", Ge * Ee * fme - Gf * Ef * fmf)              # Eq. 1
 
         # Eigenvalues of [[0, 1], [a2, a1]] (Eq. 12), free of cancellation: the root of
-        # larger magnitude from the formula, the other from the product lambda1*lambda2 = -a2.
+        # larger magnitude from the formula with the sign of a1, the other from the product
+        # lambda1*lambda2 = -a2. eig1 is the one with the larger real part.
         disc = prog.assign("discriminant", a1**2 / 4 + a2)
         real = disc >= 0
-        big = prog.assign("lambda_far", a1 / 2 - sp.sqrt(sp.Max(disc, 0)))
-        near = Select(sp.Ne(big, 0), -a2 / Select(sp.Ne(big, 0), big, 1), 0)
-        prog.assign("eig1_re", Select(real, near, a1 / 2))
+        root = sp.sqrt(sp.Max(disc, 0))
+        far = prog.assign("lambda_far", Select(a1 > 0, a1 / 2 + root, a1 / 2 - root))
+        near = prog.assign("lambda_near", Select(sp.Ne(far, 0), -a2 / Select(sp.Ne(far, 0), far, 1), 0))
+        prog.assign("eig1_re", Select(real, sp.Max(far, near), a1 / 2))
         im = prog.assign("eig1_im", Select(real, 0, sp.sqrt(sp.Max(-disc, 0))))
-        prog.assign("eig2_re", Select(real, big, a1 / 2))
+        prog.assign("eig2_re", Select(real, sp.Min(far, near), a1 / 2))
         prog.assign("eig2_im", -im)
 
         names = ["knee_coordinate", "knee_angle", "flexion", "newton_residual",

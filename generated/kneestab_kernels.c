@@ -33,6 +33,7 @@ extern "C" {
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
+#define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -76,6 +77,15 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
   return x>y ? x : y;
 #else
   return fmax(x, y);
+#endif
+}
+
+casadi_real casadi_fmin(casadi_real x, casadi_real y) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x<y ? x : y;
+#else
+  return fmin(x, y);
 #endif
 }
 
@@ -1671,48 +1681,56 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(a14*a17);
   a14=(a29+a14);
   a17=(a35<=a14);
+  a18=(a35<a32);
+  a51=casadi_fmax(a35,a14);
+  a51=sqrt(a51);
   a01=(a01*a32);
-  a18=casadi_fmax(a35,a14);
-  a18=sqrt(a18);
-  a18=(a01-a18);
-  a51=(a18!=a35);
-  a45=(a51?a18:0);
-  a44=(!a51);
+  a45=(a51+a01);
+  a45=(a18?a45:0);
+  a18=(!a18);
+  a51=(a01-a51);
+  a18=(a18?a51:0);
+  a45=(a45+a18);
+  a18=(a45!=a35);
+  a51=(a18?a45:0);
+  a44=(!a18);
   a44=(a44?a16:0);
-  a45=(a45+a44);
-  a45=(a29/a45);
-  a45=(-a45);
-  a51=(a51?a45:0);
+  a51=(a51+a44);
+  a51=(a29/a51);
+  a51=(-a51);
+  a18=(a18?a51:0);
+  a51=casadi_fmax(a45,a18);
   a51=(a17?a51:0);
-  a45=(!a17);
-  a01=(a45?a01:0);
+  a44=(!a17);
+  a01=(a44?a01:0);
   a51=(a51+a01);
   if (res[0]!=0) res[0][26]=a51;
   a14=(-a14);
   a14=casadi_fmax(a35,a14);
   a14=sqrt(a14);
-  a51=(a45?a14:0);
+  a51=(a44?a14:0);
   if (res[0]!=0) res[0][27]=a51;
-  a17=(a17?a18:0);
+  a45=casadi_fmin(a45,a18);
+  a17=(a17?a45:0);
   a17=(a17+a01);
   if (res[0]!=0) res[0][28]=a17;
   a14=(-a14);
-  a45=(a45?a14:0);
-  if (res[0]!=0) res[0][29]=a45;
-  a45=(a35<=a50);
+  a44=(a44?a14:0);
+  if (res[0]!=0) res[0][29]=a44;
+  a44=(a35<=a50);
   a14=(a35<=a38);
-  a45=(a45&&a14);
+  a44=(a44&&a14);
   a14=(a50<=a16);
-  a45=(a45&&a14);
+  a44=(a44&&a14);
   a14=(a38<=a16);
-  a45=(a45&&a14);
-  a45=(a45&&a27);
+  a44=(a44&&a14);
+  a44=(a44&&a27);
   a05=(a05<=a35);
   a02=(a02||a05);
   a02=(a02||a22);
-  a45=(a45&&a02);
-  a45=(a45?a16:0);
-  if (res[0]!=0) res[0][30]=a45;
+  a44=(a44&&a02);
+  a44=(a44?a16:0);
+  if (res[0]!=0) res[0][30]=a44;
   a32=(a32<a35);
   a29=(a29<a35);
   a32=(a32&&a29);

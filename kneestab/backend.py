@@ -96,17 +96,24 @@ def _compiler_identity(cc: list[str]) -> str:
     return " ".join(cc) + "\n" + out.stdout.splitlines()[0] if out.stdout else " ".join(cc)
 
 
+def _casadi_version() -> str:
+    """CasADi's version without importing it (an import costs ~0.1 s)."""
+    from importlib import metadata
+    try:
+        return metadata.version("casadi")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def build_library(artefacts: Artefacts, verbose: bool = False) -> Path:
     """Compile (or find in the cache) the shared library; returns its path."""
-    import casadi
-
     cc = _compiler()
     if cc is None:
         raise KernelError("no C compiler found (set CC, or install gcc/cc)")
     sources = [artefacts.bytes(KERNELS_C), _csrc().read_bytes()]
     key = hashlib.sha256()
     for part in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
-                           casadi.__version__.encode(), platform.platform().encode(),
+                           _casadi_version().encode(), platform.platform().encode(),
                            platform.machine().encode()]:
         key.update(hashlib.sha256(part).digest())
     digest = key.hexdigest()[:20]
@@ -247,6 +254,12 @@ def backend():
 
 
 def threads_for(n: int) -> int:
-    env = os.environ.get("KNEESTAB_THREADS")
-    limit = int(env) if env else (os.cpu_count() or 1)
+    """Threads for n samples: KNEESTAB_THREADS caps it (default: all cores)."""
+    env = os.environ.get("KNEESTAB_THREADS", "").strip()
+    try:
+        limit = int(env) if env else (os.cpu_count() or 1)
+    except ValueError:
+        raise ValueError(f"KNEESTAB_THREADS={env!r} must be a positive integer") from None
+    if limit < 1:
+        raise ValueError(f"KNEESTAB_THREADS={env!r} must be a positive integer")
     return max(1, min(limit, n // SAMPLES_PER_THREAD))

@@ -188,6 +188,8 @@ class Model:
 def _as_arrays(arrays: dict) -> dict[str, np.ndarray]:
     out, n = {}, None
     for name, value in arrays.items():
+        if np.iscomplexobj(value):
+            raise InputError(f"{name} must be real, got complex values")
         try:
             a = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):

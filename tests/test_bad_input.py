@@ -17,6 +17,7 @@ t, X, V, FG = kneestab.knee_bend(50)
     (dict(X=X.reshape(5, 10)), r"X must be 1-D"),
     (dict(X=np.array([])), r"X is empty"),
     (dict(X="abc"), r"X must be a 1-D array of numbers"),
+    (dict(V=V + 1j), r"V must be real, got complex values"),
 ])
 def test_shapes(model, bad, match):
     args = {**dict(X=X, V=V, FG=FG), **bad}
@@ -106,3 +107,10 @@ def test_infeasible_instants_are_data_not_errors(model):
     res = model.evaluate(X, V, FG * 20)
     assert not res.feasible.all()
     assert np.isfinite(res.Ee).all()
+
+
+@pytest.mark.parametrize("value", ["two", "0", "-3"])
+def test_bad_thread_setting(model, monkeypatch, value):
+    monkeypatch.setenv("KNEESTAB_THREADS", value)
+    with pytest.raises(ValueError, match="KNEESTAB_THREADS"):
+        model.evaluate(X, V, FG)

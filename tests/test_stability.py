@@ -130,3 +130,22 @@ def test_a1_negative_for_nonnegative_activations(x, v, ee, ef):
         assert res.a1[0] < 0
     else:
         assert res.a1[0] == 0
+
+
+def test_eigenvalues_without_cancellation_for_any_sign(model, rng):
+    """Also for activations outside [0, 1] (a1 > 0) and for tiny a2: compare with numpy."""
+    X, V, FG = random_states(model, rng, 400)
+    Ee = rng.uniform(-1, 1, X.size)
+    Ef = rng.uniform(-1, 1, X.size)
+    Ef[:50] = Ee[:50] * 0  # a2 = Ee*S/m: some tiny by making Ee tiny
+    Ee[:50] = rng.uniform(-1e-9, 1e-9, 50)
+    res = model.evaluate(X, V, FG, Ee=Ee, Ef=Ef)
+    for i in range(X.size):
+        want = np.linalg.eigvals(np.array([[0.0, 1.0], [res.a2[i], res.a1[i]]]))
+        want = want[np.lexsort((-want.imag, -want.real))]
+        # the small root relative to its own size (numpy's own error is ~eps*|a1|)
+        np.testing.assert_allclose(res.eig[i].real, want.real, rtol=1e-7,
+                                   atol=1e-14 * abs(res.a1[i]))
+        assert res.eig[i, 0].real >= res.eig[i, 1].real
+    # Vieta: lambda1*lambda2 = -a2 holds to rounding even where a2 is tiny
+    np.testing.assert_allclose(res.eig[:, 0] * res.eig[:, 1], -res.a2, rtol=1e-9)
