@@ -2,7 +2,7 @@
 
 An independent reference for the generated kernels and a benchmark contender: the same
 per-sample computation as ``Model(knee="hinge", flexor="mono").evaluate(X, V, FG)`` in
-minimal-activation mode, written out by hand from MODEL.md §2-5 (no SymPy, no CasADi).
+minimal-activation mode, written out by hand from the model in the README (no SymPy, no CasADi).
 
 Conventions (as in ``derivations/variant.py``): knee angle ``alpha`` (pi = straight),
 flexion = pi - alpha; the optimum angles are given as flexion; both Hill curves take the
@@ -83,7 +83,7 @@ def flexor_path(alpha, p):
 # --- muscle --------------------------------------------------------------------------------
 
 def hill_constants(fiso, vmax, pmax, fecc):
-    """Hill a, b, c from fiso, vmax, pmax via kappa (MODEL §4) and the eccentric A, B, C.
+    """Hill a, b, c from fiso, vmax, pmax via kappa (README: The model) and the eccentric A, B, C.
 
     rho = pmax/(fiso vmax), s = sqrt(rho)/(1 - sqrt(rho)), kappa = s²/(1 - s²);
     a = kappa fiso, b = kappa vmax, c = kappa (1 + kappa) fiso vmax;
@@ -118,6 +118,23 @@ def force_velocity(v, h):
     q = num / den
     fH = np.where(concentric, q - h["a"], h["A"] - q)
     return fH, -q / den
+
+
+def eigenvalues(a1, a2):
+    """Eigenvalues of [[0, 1], [a2, a1]] (Eq. 12) without cancellation.
+
+    Real pair: the root of larger magnitude, a1/2 + sign(a1) sqrt(disc), from the formula,
+    the other from the product lambda1 lambda2 = -a2; eig1 is the one with the larger real
+    part. ``fmax``/``fmin`` as C's (a NaN argument gives the other one), as in the kernels.
+    """
+    disc = a1 * a1 / 4 + a2
+    real = disc >= 0
+    root = np.sqrt(np.fmax(disc, 0.0))
+    far = np.where(a1 > 0, a1 / 2 + root, a1 / 2 - root)
+    near = np.where(far != 0, -a2 / np.where(far != 0, far, 1.0), 0.0)
+    im = np.where(real, 0.0, np.sqrt(np.fmax(-disc, 0.0)))
+    return {"eig1_re": np.where(real, np.fmax(far, near), a1 / 2), "eig1_im": im,
+            "eig2_re": np.where(real, np.fmin(far, near), a1 / 2), "eig2_im": -im}
 
 
 # --- the two kernels -----------------------------------------------------------------------
@@ -193,14 +210,10 @@ def evaluate(X, V, FG, params=None, prepared=None):
         Ef = np.where(coactivate, (Ee * S + k) / B_safe, 0.0)
         admissible = coactivate | (Ee_alone * S + k <= 0)
 
-        # linearised dynamics (Eq. 11, 14) and eigenvalues without cancellation
+        # linearised dynamics (Eq. 11, 14)
         a1 = (Ee * Ge * Ge * fle * dfHe + Ef * Gf * Gf * flf * dfHf) / m
         a2 = (Ee * S - Ef * B) / m
-        disc = a1 * a1 / 4 + a2
-        real = disc >= 0
-        far = a1 / 2 - np.sqrt(np.maximum(disc, 0.0))
-        near = np.where(far != 0, -a2 / np.where(far != 0, far, 1.0), 0.0)
-        eig_im = np.where(real, 0.0, np.sqrt(np.maximum(-disc, 0.0)))
+        eig = eigenvalues(a1, a2)
         in_unit = (Ee >= 0) & (Ee <= 1) & (Ef >= 0) & (Ef <= 1)
 
         out = {
@@ -209,8 +222,7 @@ def evaluate(X, V, FG, params=None, prepared=None):
             "lme": lme, "lmf": lmf, "vme": vme, "vmf": vmf, "fle": fle, "flf": flf,
             "fHe": fHe, "fHf": fHf, "fme": fme, "fmf": fmf, "S": S, "B": B, "case": case,
             "Ee": Ee, "Ef": Ef, "a1": a1, "a2": a2, "solvable": has_extensor.astype(float),
-            "eig1_re": np.where(real, near, a1 / 2), "eig1_im": eig_im,
-            "eig2_re": np.where(real, far, a1 / 2), "eig2_im": -eig_im,
+            **eig,
             "feasible": (has_extensor & in_unit & admissible).astype(float),
             "stable": ((a1 < 0) & (a2 < 0)).astype(float),
             "FG_model": Ge * Ee * fme - Gf * Ef * fmf,

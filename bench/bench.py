@@ -1,0 +1,534 @@
+"""``make bench``: speed and memory of kneestab's compiled kernels against the alternatives.
+
+Contenders, all on the default knee bend (hinge knee, monoarticular flexor, minimal
+activations), N = 10³, 10⁵, 10⁶ samples:
+
+  (a) ``Model.evaluate``, compiled backend, default threads (both cores from 2x20000 samples)
+  (b) the same with ``KNEESTAB_THREADS=1``
+  (c) ``Model.evaluate`` with CasADi's interpreter (a worker process, KNEESTAB_BACKEND=interpreter)
+  (d) ``sympy.lambdify`` of the very same SymPy programs (NumPy, cse=True, same Newton)
+  (e) the hand-written NumPy version (bench/handwritten_numpy.py)
+  (f) the hand-written plain scalar C loop (bench/plain_c.c, one core)
+
+Each time is the best of several repeats; contenders are interleaved (order rotated every
+repeat) so that noise from other work on the machine hits all of them alike. Then: peak
+memory of ``Model.evaluate`` at 10⁶ samples, the time of ``make derive``, of a cold compile
+and of a warm ``import kneestab`` + first ``evaluate``. Prints Markdown and writes it
+atomically to bench/RESULTS.md.
+"""
+from __future__ import annotations
+
+import datetime
+import gc
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+BENCH = Path(__file__).resolve().parent
+REPO = BENCH.parent
+sys.path.insert(0, str(BENCH))
+sys.path.insert(1, str(REPO))  # derivations/ (the lambdify contender)
+
+import kneestab  # noqa: E402
+from kneestab import backend as ks_backend  # noqa: E402
+from kneestab.io import atomic_write_text  # noqa: E402
+
+import handwritten_numpy as hn  # noqa: E402
+import plain_c  # noqa: E402
+
+SIZES = [10**3, 10**5, 10**6]
+REPEATS = {10**3: 5, 10**5: 5, 10**6: 5}
+MIN_SECONDS = 0.05  # each timing repeats the call until it takes at least this long
+PY = sys.executable
+
+TARGETS = {  # issue targets at 10⁶ samples
+    "lambdify": 4.0, "numpy": 2.0, "plain_c": 1.5, "memory": 3.0, "warm": 0.5}
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def child_env(**changes) -> dict:
+    """The environment for a subprocess: kneestab's variables cleared, then ``changes``."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("KNEESTAB_THREADS", "KNEESTAB_BACKEND")}
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    env.update(changes)
+    return env
+
+
+# --- contenders ------------------------------------------------------------------------------
+
+class Threads:
+    """Set KNEESTAB_THREADS for one call (``threads_for`` reads it on every call)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        self.old = os.environ.pop("KNEESTAB_THREADS", None)
+        if self.value is not None:
+            os.environ["KNEESTAB_THREADS"] = str(self.value)
+
+    def __exit__(self, *exc):
+        os.environ.pop("KNEESTAB_THREADS", None)
+        if self.old is not None:
+            os.environ["KNEESTAB_THREADS"] = self.old
+
+
+INTERPRETER_WORKER = r"""
+import gc, json, sys, time
+import kneestab
+model = kneestab.Model()
+print(json.dumps({"backend": model.backend}), flush=True)
+cache = {}
+for line in sys.stdin:
+    n, inner = map(int, line.split())
+    if n not in cache:
+        cache[n] = kneestab.knee_bend(samples=n)[1:]
+    X, V, FG = cache[n]
+    gc.collect()
+    t0 = time.perf_counter()
+    for _ in range(inner):
+        model.evaluate(X, V, FG)
+    print(json.dumps({"seconds": (time.perf_counter() - t0) / inner}), flush=True)
+"""
+
+
+class InterpreterWorker:
+    """A process with KNEESTAB_BACKEND=interpreter that times ``evaluate`` on request."""
+
+    def __init__(self):
+        self.proc = subprocess.Popen([PY, "-c", INTERPRETER_WORKER], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True,
+                                     env=child_env(KNEESTAB_BACKEND="interpreter"))
+        hello = json.loads(self.proc.stdout.readline())
+        if hello["backend"] != "interpreter":
+            raise RuntimeError(f"worker runs the {hello['backend']} backend")
+
+    def seconds(self, n: int, inner: int) -> float:
+        self.proc.stdin.write(f"{n} {inner}\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())["seconds"]
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait(timeout=60)
+
+
+def make_contenders(model, worker, pc):
+    """name -> (label, timer); timer(n, inner) returns seconds per call."""
+    params = dict(model.params)
+    prep = hn.prepare(params)
+    from derivations.evaluate import lambdified
+    from derivations.variant import Variant
+    lam_prepare = lambdified(("hinge", "mono"), "prepare")
+    lam_sample = lambdified(("hinge", "mono"), "sample")
+    n_derived = len(Variant("hinge", "mono").derived_names)
+    p_vec = [params[prm.name] for prm in Variant("hinge", "mono").parameters]
+    derived = lam_prepare(params=p_vec)[:n_derived]
+    data = {}
+
+    def inputs(n):
+        if n not in data:
+            _, X, V, FG = kneestab.knee_bend(samples=n)
+            data[n] = (X, V, FG, np.zeros(n))
+        return data[n]
+
+    def timed(call):
+        def timer(n, inner):
+            args = inputs(n)
+            gc.collect()
+            t0 = time.perf_counter()
+            for _ in range(inner):
+                call(*args)
+            return (time.perf_counter() - t0) / inner
+        return timer
+
+    def evaluate(threads):
+        def call(X, V, FG, _):
+            with Threads(threads):
+                return model.evaluate(X, V, FG)
+        return call
+
+    def lam(X, V, FG, zeros):
+        return lam_sample(sample=[X, V, FG, zeros, zeros, zeros], params=p_vec, derived=derived)
+
+    contenders = {
+        "compiled": ("(a) Model.evaluate, compiled, default threads", timed(evaluate(None))),
+        "compiled1": ("(b) Model.evaluate, compiled, KNEESTAB_THREADS=1", timed(evaluate(1))),
+        "interpreter": ("(c) Model.evaluate, CasADi interpreter", worker.seconds),
+        "lambdify": ("(d) sympy lambdify (NumPy, cse=True)", timed(lam)),
+        "numpy": ("(e) hand-written NumPy", timed(lambda X, V, FG, _: hn.evaluate(
+            X, V, FG, prepared=prep))),
+        "plain_c": ("(f) plain C loop, one core", timed(lambda X, V, FG, _: pc.evaluate(
+            X, V, FG, prepared=prep))),
+    }
+    for name, threads, label in (("kernel", None, "default threads"), ("kernel1", 1, "1 thread")):
+        kernel = kernel_only(model, threads)
+        if kernel is not None:
+            contenders[name] = (f"(diag.) compiled kernel alone, {label} (no API checks, "
+                                "no Result)", timed(kernel))
+    # every contender computes the same numbers (the tests check this in detail)
+    X, V, FG, zeros = inputs(1000)
+    ref = model.evaluate(X, V, FG)
+    outs = {"lambdify": dict(zip(lam_sample.program.output_names, lam(X, V, FG, zeros))),
+            "numpy": hn.evaluate(X, V, FG, prepared=prep),
+            "plain_c": pc.evaluate(X, V, FG, prepared=prep)}
+    for who, out in outs.items():
+        for field in ("Ge", "S", "B", "Ee", "Ef", "a2"):
+            if not np.allclose(out[field], getattr(ref, field), rtol=1e-8, atol=1e-6,
+                               equal_nan=True):
+                raise RuntimeError(f"{who} disagrees with Model.evaluate in {field}")
+    return contenders
+
+
+def kernel_only(model, threads):
+    """The backend call of ``Model.evaluate`` without its input/output checks and Result
+    (diagnostic; uses private attributes, skipped if they change). ``threads`` None: as
+    ``Model.evaluate`` chooses."""
+    try:
+        meta = model._meta["sample"]
+        fixed = [model._vector, model._derived]
+        run = ks_backend.backend().run
+
+        def call(X, V, FG, zeros):
+            sample = np.vstack([X, V, FG, zeros, zeros, zeros])
+            with Threads(threads):
+                n_threads = ks_backend.threads_for(X.size)
+            return run(meta["function"], sample, fixed, meta["n_out"], n_threads)
+        call(*[np.full(3, 0.7), np.zeros(3), np.full(3, 700.0), np.zeros(3)])
+        return call
+    except Exception as exc:  # noqa: BLE001 - a diagnostic only
+        log(f"kernel-only diagnostic skipped: {exc}")
+        return None
+
+
+def run_speed(contenders) -> dict:
+    """best seconds per call: {name: {n: seconds}}, interleaved and rotated per repeat."""
+    best = {name: {} for name in contenders}
+    names = list(contenders)
+    for n in SIZES:
+        inner = {}
+        for name in names:  # warm up, then choose the inner repeat count
+            timer = contenders[name][1]
+            timer(n, 1)
+            once = timer(n, 1)
+            inner[name] = max(1, math.ceil(MIN_SECONDS / max(once, 1e-9)))
+            best[name][n] = once
+        for rep in range(REPEATS[n]):
+            order = names[rep % len(names):] + names[:rep % len(names)]
+            for name in order:
+                best[name][n] = min(best[name][n], contenders[name][1](n, inner[name]))
+        log(f"N={n:>7}: " + ", ".join(f"{k} {best[k][n] / n * 1e9:.0f}" for k in names)
+            + " ns/sample")
+    return best
+
+
+# --- memory ---------------------------------------------------------------------------------
+
+MEMORY_SCRIPT = r"""
+import gc, json, sys, tracemalloc
+import kneestab
+sys.path.insert(0, sys.argv[2])
+import handwritten_numpy as hn
+
+def status(key):
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key):
+                return int(line.split()[1]) * 1024
+
+def reset_peak():
+    with open("/proc/self/clear_refs", "w") as fh:  # resets VmHWM to the current RSS
+        fh.write("5")
+
+n = int(sys.argv[1])
+model = kneestab.Model()
+_, X, V, FG = kneestab.knee_bend(samples=n)
+model.evaluate(X[:1000], V[:1000], FG[:1000])  # load the library, warm up
+out = {"threads": kneestab.backend.threads_for(n)}
+gc.collect()
+rss0 = status("VmRSS:")
+reset_peak()
+res = model.evaluate(X, V, FG)
+out["rss_peak"] = status("VmHWM:") - rss0
+out["rss_retained"] = status("VmRSS:") - rss0
+out["n_fields"] = len(res.names)
+del res
+gc.collect()
+tracemalloc.start()
+res = model.evaluate(X, V, FG)
+out["traced_retained"], out["traced_peak"] = tracemalloc.get_traced_memory()
+tracemalloc.stop()
+del res
+gc.collect()
+prep = hn.prepare(dict(model.params))
+tracemalloc.start()
+ref = hn.evaluate(X, V, FG, prepared=prep)
+out["numpy_traced_peak"] = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+print(json.dumps(out))
+"""
+
+
+def run_memory(n=10**6) -> dict:
+    done = subprocess.run([PY, "-c", MEMORY_SCRIPT, str(n), str(BENCH)], capture_output=True,
+                          text=True, env=child_env(), timeout=600)
+    if done.returncode != 0:
+        raise RuntimeError("memory measurement failed:\n" + done.stderr[-3000:])
+    out = json.loads(done.stdout)
+    out["output_bytes"] = 33 * 8 * n  # 33 float64 kernel outputs of length N
+    return out
+
+
+# --- derive, compile, start-up ----------------------------------------------------------------
+
+def run_derive() -> float:
+    with tempfile.TemporaryDirectory(prefix="kneestab-derive-") as tmp:
+        t0 = time.perf_counter()
+        done = subprocess.run([PY, "-m", "derivations", tmp], cwd=REPO, capture_output=True,
+                              text=True, env=child_env(PYTHONHASHSEED="0"), timeout=1200)
+        wall = time.perf_counter() - t0
+        if done.returncode != 0:
+            raise RuntimeError("python -m derivations failed:\n" + done.stderr[-3000:])
+        if not Path(tmp, "kneestab_kernels.c").exists():
+            raise RuntimeError("python -m derivations wrote no kneestab_kernels.c")
+    return wall
+
+
+COLD_SCRIPT = r"""
+import json, time
+t0 = time.perf_counter()
+import kneestab
+t1 = time.perf_counter()
+model = kneestab.Model()
+t2 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "model": t2 - t1, "backend": model.backend}))
+"""
+
+WARM_SCRIPT = r"""
+import json, time
+t0 = time.perf_counter()
+import kneestab
+t1 = time.perf_counter()
+_, X, V, FG = kneestab.knee_bend(samples=400)
+res = kneestab.Model().evaluate(X, V, FG)
+t2 = time.perf_counter()
+print(json.dumps({"import": t1 - t0, "total": t2 - t0, "backend": kneestab.Model().backend}))
+"""
+
+
+def _timed_script(script: str, env: dict) -> tuple[float, dict]:
+    t0 = time.perf_counter()
+    done = subprocess.run([PY, "-c", script], capture_output=True, text=True, env=env,
+                          timeout=900)
+    wall = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError("subprocess failed:\n" + done.stderr[-3000:])
+    return wall, json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def run_cold_compile() -> dict:
+    with tempfile.TemporaryDirectory(prefix="kneestab-cache-") as cache:
+        wall, inner = _timed_script(COLD_SCRIPT, child_env(KNEESTAB_CACHE=cache))
+        libs = list(Path(cache).glob("kneestab-*"))
+    if inner["backend"] != "compiled" or not libs:
+        raise RuntimeError(f"cold compile did not build a library ({inner})")
+    return {"wall": wall, **inner}
+
+
+def run_warm_start(repeats=5) -> dict:
+    best = None
+    for _ in range(repeats):
+        wall, inner = _timed_script(WARM_SCRIPT, child_env())
+        if inner["backend"] != "compiled":
+            raise RuntimeError(f"warm start ran the {inner['backend']} backend")
+        best = {"wall": wall, **inner} if best is None else {
+            "wall": min(best["wall"], wall), "import": min(best["import"], inner["import"]),
+            "total": min(best["total"], inner["total"])}
+    return best
+
+
+# --- report --------------------------------------------------------------------------------
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def tool_versions() -> str:
+    import casadi
+    cc = plain_c.compiler()
+    try:
+        gcc = subprocess.run(cc + ["--version"], capture_output=True, text=True).stdout.split(
+            "\n")[0] if cc else "none"
+    except OSError:
+        gcc = "unknown"
+    return (f"Python {platform.python_version()}, NumPy {np.__version__}, CasADi "
+            f"{casadi.__version__}, {gcc}")
+
+
+def git_commit() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
+                             capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True,
+                               text=True).stdout.strip()
+        return rev + (" + uncommitted changes" if dirty else "") if rev else "unknown"
+    except OSError:
+        return "unknown"
+
+
+def _sci(n: int) -> str:
+    return f"10^{int(round(math.log10(n)))}"
+
+
+def _met(ok: bool) -> str:
+    return "**met**" if ok else "**not met**"
+
+
+def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    threads = {n: ks_backend.threads_for(n) for n in SIZES}
+    lines = [
+        "# kneestab benchmark (`make bench`)", "",
+        f"- Date: {now}; commit {git_commit()}",
+        f"- Machine: {os.cpu_count()} cores, {cpu_model()}, {platform.platform()}",
+        f"- Tools: {tool_versions()}",
+        "- **Numbers are from one run on a shared, noisy machine**: each entry is the best of "
+        + ", ".join(f"{REPEATS[n]} (N = {_sci(n)})" for n in SIZES) + " repeats after a "
+        "warm-up call, contenders interleaved with the order rotated per repeat; small N repeat "
+        "the call "
+        f"until a timing lasts {MIN_SECONDS} s. Expect +-20 % between runs.",
+        "- Workload: the default knee bend (`kneestab.knee_bend(samples=N)`), hinge knee, "
+        "monoarticular flexor, minimal activations, all 33 kernel outputs. Parameter-only work "
+        "(Model construction, `prepare`) is excluded for every contender.",
+        "- Default threads used by (a): " + ", ".join(f"N = {_sci(n)}: {threads[n]}"
+                                                      for n in SIZES)
+        + f" (one thread per {ks_backend.SAMPLES_PER_THREAD} samples, at most the core count). "
+        "The interpreter maps over all cores ('thread' map); (d)-(f) use one core.",
+        "", "## Throughput", "",
+        "| contender | " + " | ".join(f"N = {_sci(n)}: ns/sample | samples/s" for n in SIZES)
+        + " |",
+        "|---|" + "---:|---:|" * len(SIZES),
+    ]
+    for name, (label, _) in contenders.items():
+        cells = []
+        for n in SIZES:
+            per = best[name][n] / n
+            cells += [f"{per * 1e9:,.0f}", f"{1 / per:,.3g}"]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+
+    def ratio(a, b, n):
+        return best[a][n] / best[b][n]
+
+    big = 10**6
+    r_lam, r_np = ratio("lambdify", "compiled", big), ratio("numpy", "compiled", big)
+    r_c = ratio("compiled1", "plain_c", big)
+    lines += [
+        "", "## Ratios (same run)", "",
+        "| ratio | " + " | ".join(f"N = {_sci(n)}" for n in SIZES) + " | target at 10^6 | |",
+        "|---|" + "---:|" * len(SIZES) + "---|---|",
+        "| lambdify time / compiled (default threads) time | "
+        + " | ".join(f"{ratio('lambdify', 'compiled', n):.2f}x" for n in SIZES)
+        + f" | >= {TARGETS['lambdify']:g}x faster | {_met(r_lam >= TARGETS['lambdify'])} |",
+        "| hand-written NumPy time / compiled (default threads) time | "
+        + " | ".join(f"{ratio('numpy', 'compiled', n):.2f}x" for n in SIZES)
+        + f" | >= {TARGETS['numpy']:g}x faster | {_met(r_np >= TARGETS['numpy'])} |",
+        "| compiled 1 thread time / plain C loop time (per core) | "
+        + " | ".join(f"{ratio('compiled1', 'plain_c', n):.2f}x" for n in SIZES)
+        + f" | <= {TARGETS['plain_c']:g}x slower | {_met(r_c <= TARGETS['plain_c'])} |",
+        "| compiled 1 thread time / compiled default threads time | "
+        + " | ".join(f"{ratio('compiled1', 'compiled', n):.2f}x" for n in SIZES)
+        + " | (thread speed-up) | |",
+    ]
+    for a, b, text in (("lambdify", "kernel", "lambdify / kernel alone (default threads)"),
+                       ("numpy", "kernel", "hand-written NumPy / kernel alone (default threads)"),
+                       ("kernel1", "plain_c", "kernel alone 1 thread / plain C loop")):
+        if a in best and b in best:
+            lines.append(f"| (diag.) {text} | "
+                         + " | ".join(f"{ratio(a, b, n):.2f}x" for n in SIZES) + " | | |")
+    out_mb = memory["output_bytes"] / 1e6
+    peak_ratio = memory["rss_peak"] / memory["output_bytes"]
+    lines += [
+        "", f"## Peak memory, `Model.evaluate` at N = 10^6 ({memory['threads']} threads)", "",
+        f"Output arrays: 33 float64 kernel outputs x 10^6 = {out_mb:.0f} MB "
+        f"(the Result keeps them as {memory['n_fields']} fields plus an (N, 2) complex "
+        "eigenvalue array; case and the flags become int64/bool copies).", "",
+        "| measure | MB | x output arrays | |", "|---|---:|---:|---|",
+        f"| peak RSS increase during the call (VmHWM - VmRSS before) | "
+        f"{memory['rss_peak'] / 1e6:.0f} | {peak_ratio:.2f} | target <= "
+        f"{TARGETS['memory']:g}x: {_met(peak_ratio <= TARGETS['memory'])} |",
+        f"| RSS still held by the returned Result | {memory['rss_retained'] / 1e6:.0f} | "
+        f"{memory['rss_retained'] / memory['output_bytes']:.2f} | |",
+        f"| tracemalloc peak (NumPy buffers) | {memory['traced_peak'] / 1e6:.0f} | "
+        f"{memory['traced_peak'] / memory['output_bytes']:.2f} | |",
+        f"| for comparison: hand-written NumPy, tracemalloc peak | "
+        f"{memory['numpy_traced_peak'] / 1e6:.0f} | "
+        f"{memory['numpy_traced_peak'] / memory['output_bytes']:.2f} | |",
+        "", "## Derivation, compilation, start-up", "",
+        "| step | whole subprocess (s) | in-process (s) | |", "|---|---:|---:|---|",
+        f"| `make derive` equivalent (`python -m derivations <tmp>`, PYTHONHASHSEED=0) | "
+        f"{derive:.2f} | | |",
+        f"| cold compile: fresh KNEESTAB_CACHE, `import kneestab; kneestab.Model()` | "
+        f"{cold['wall']:.2f} | {cold['import'] + cold['model']:.2f} (import {cold['import']:.2f}, "
+        f"Model() incl. compile {cold['model']:.2f}) | |",
+        f"| warm: `import kneestab` + first `evaluate` of 400 samples (best of 5) | "
+        f"{warm['wall']:.3f} | {warm['total']:.3f} (import {warm['import']:.3f}) | target "
+        f"< {TARGETS['warm']:g} s: {_met(warm['total'] < TARGETS['warm'])} in-process, "
+        f"{_met(warm['wall'] < TARGETS['warm'])} incl. interpreter start-up |",
+        "", f"Benchmark wall time: {elapsed:.0f} s.", "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    t_start = time.perf_counter()
+    model = kneestab.Model(knee="hinge", flexor="mono")
+    if model.backend != "compiled":
+        raise SystemExit(f"the compiled backend is not in use ({model.backend}); unset "
+                         "KNEESTAB_BACKEND and make sure a C compiler is available")
+    if plain_c.compiler() is None:
+        raise SystemExit("no C compiler for the plain C contender")
+    log("building contenders (lambdify of the SymPy programs takes a few seconds) ...")
+    pc = plain_c.PlainC()
+    worker = InterpreterWorker()
+    try:
+        contenders = make_contenders(model, worker, pc)
+        log("timing ...")
+        best = run_speed(contenders)
+    finally:
+        worker.close()
+    log("peak memory at 10^6 ...")
+    memory = run_memory()
+    log("make derive equivalent ...")
+    derive = run_derive()
+    log("cold compile ...")
+    cold = run_cold_compile()
+    log("warm import + first evaluate ...")
+    warm = run_warm_start()
+    text = report(contenders, best, memory, derive, cold, warm, time.perf_counter() - t_start)
+    print(text)
+    atomic_write_text(BENCH / "RESULTS.md", text)
+    log(f"wrote {BENCH / 'RESULTS.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
