@@ -202,10 +202,11 @@ def kernel_only(model, threads):
         run = ks_backend.backend().run
 
         def call(X, V, FG, zeros):
-            sample = np.vstack([X, V, FG, zeros, zeros, zeros])
+            zero = np.zeros(1)
             with Threads(threads):
                 n_threads = ks_backend.threads_for(X.size)
-            return run(meta["function"], sample, fixed, meta["n_out"], n_threads)
+            return run(meta["function"], [X, V, FG, zero, zero, zero], X.size, fixed,
+                       meta["n_out"], n_threads)
         call(*[np.full(3, 0.7), np.zeros(3), np.full(3, 700.0), np.zeros(3)])
         return call
     except Exception as exc:  # noqa: BLE001 - a diagnostic only

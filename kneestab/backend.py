@@ -146,13 +146,14 @@ class CompiledBackend:
     def __init__(self, artefacts: Artefacts, library: Path):
         self.library = library
         self._lib = ctypes.CDLL(str(library.resolve()))
-        if self._lib.ks_abi_version() != 1:
+        if self._lib.ks_abi_version() != 2:
             raise KernelError(f"{library} has an unexpected ABI version")
         self._batch = self._lib.ks_batch
         self._batch.restype = ctypes.c_int
-        self._batch.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
-                                ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_int,
-                                ctypes.c_longlong, ctypes.c_int]
+        self._batch.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
+                                ctypes.c_int, ctypes.c_longlong, ctypes.c_int,
+                                ctypes.POINTER(ctypes.c_longlong)]
         self._fns: dict[str, tuple[int, int]] = {}
 
     def _function(self, name: str) -> tuple[int, int]:
@@ -162,20 +163,26 @@ class CompiledBackend:
             self._fns[name] = (f, w)
         return self._fns[name]
 
-    def run(self, function: str, sample: np.ndarray, fixed: list[np.ndarray], n_out: int,
-            threads: int) -> np.ndarray:
-        """``sample`` (n_sample, N) float64 C-order; returns (n_out, N)."""
-        n_sample, n = sample.shape
-        sample = np.ascontiguousarray(sample, dtype=np.float64)
+    def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
+            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+        """Evaluate ``function`` on n samples.
+
+        ``fields``: one float64 array per sample input, of length n or 1 (broadcast).
+        Returns the outputs (n_out, n) and the number of NaN outputs.
+        """
+        fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
         fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
+        strides = (ctypes.c_longlong * len(fields))(*[0 if x.size == 1 else 1 for x in fields])
+        field_ptrs = (ctypes.c_void_p * len(fields))(*[x.ctypes.data for x in fields])
+        fixed_ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
         out = np.empty((n_out, n), dtype=np.float64)
-        ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
+        nan_count = ctypes.c_longlong(0)
         f, w = self._function(function)
-        status = self._batch(f, w, sample.ctypes.data, n_sample, ptrs, len(fixed),
-                             out.ctypes.data, n_out, n, threads)
+        status = self._batch(f, w, field_ptrs, strides, len(fields), fixed_ptrs, len(fixed),
+                             out.ctypes.data, n_out, n, threads, ctypes.byref(nan_count))
         if status != 0:
             raise KernelError(f"kernel {function} failed with status {status}")
-        return out
+        return out, nan_count.value
 
 
 class InterpreterBackend:
@@ -195,15 +202,15 @@ class InterpreterBackend:
             if name not in self._fns:
                 text = self._artefacts.bytes(f"{name}.casadi").decode()
                 self._fns[name] = casadi.Function.deserialize(text)
-            base = self._fns[name]
             key = (name, n)
             if key not in self._fns:
-                self._fns[key] = base.map(n, "thread", max(1, os.cpu_count() or 1))
+                self._fns[key] = self._fns[name].map(n, "thread", max(1, os.cpu_count() or 1))
             return self._fns[key]
 
-    def run(self, function: str, sample: np.ndarray, fixed: list[np.ndarray], n_out: int,
-            threads: int) -> np.ndarray:
-        n = sample.shape[1]
+    def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
+            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+        """Same contract as ``CompiledBackend.run``."""
+        sample = np.vstack([np.broadcast_to(np.asarray(x, dtype=np.float64), (n,)) for x in fields])
         out = np.empty((n_out, n))
         chunk = min(n, self.CHUNK) or 1
         mapped = self._function(function, chunk)
@@ -212,10 +219,8 @@ class InterpreterBackend:
             width = block.shape[1]
             if width < chunk:  # pad the last block to the mapped width
                 block = np.hstack([block, np.repeat(block[:, -1:], chunk - width, axis=1)])
-            res = mapped(block, *fixed)
-            out[:, start:start + width] = np.asarray(res.full() if hasattr(res, "full") else res,
-                                                     dtype=float)[:, :width]
-        return out
+            out[:, start:start + width] = mapped(block, *fixed).full()[:, :width]
+        return out, int(np.isnan(out).sum())
 
 
 _lock = threading.Lock()

@@ -92,8 +92,9 @@ class Model:
 
     def _prepare(self):
         prep = self._meta["prepare"]
-        out = _backend.backend().run(prep["function"], self._vector[:, None], [],
-                                     prep["n_out"], 1)[:, 0]
+        out, _ = _backend.backend().run(prep["function"], list(self._vector[:, None]), 1, [],
+                                        prep["n_out"], 1)
+        out = out[:, 0]
         n_derived = len(prep["derived"])
         checks = out[n_derived + 2:]
         for value, check in zip(checks, prep["constraints"]):
@@ -144,15 +145,15 @@ class Model:
             i = int(np.argmax(~(np.diff(data["t"]) > 0)))
             raise InputError(f"t must increase strictly; t[{i}]={data['t'][i]:g} is followed "
                              f"by t[{i + 1}]={data['t'][i + 1]:g}")
-        zeros = np.zeros(n)
-        sample = np.vstack([data["X"], data["V"], data["FG"],
-                            data.get("Ee", zeros), data.get("Ef", zeros),
-                            np.full(n, 1.0 if prescribed else 0.0)])
+        zero = np.zeros(1)  # broadcast by the batch loop: no array of zeros
+        fields = [data["X"], data["V"], data["FG"], data.get("Ee", zero), data.get("Ef", zero),
+                  np.ones(1) if prescribed else zero]
         meta = self._meta["sample"]
-        out = _backend.backend().run(meta["function"], sample, [self._vector, self._derived],
-                                     meta["n_out"], _backend.threads_for(n))
+        out, nan_count = _backend.backend().run(meta["function"], fields, n,
+                                                [self._vector, self._derived], meta["n_out"],
+                                                _backend.threads_for(n))
         fields = dict(zip(meta["outputs"], out))
-        self._check_output(fields, data["X"])
+        self._check_output(fields, data["X"], nan_count)
         return Result(fields, data, prescribed, self)
 
     def _check_range(self, X: np.ndarray) -> None:
@@ -164,13 +165,15 @@ class Model:
                              f"({lo:g}, {hi:g}) m (open interval: the knee must not be fully "
                              f"straight, lo + lu = {hi:g} m)")
 
-    def _check_output(self, fields: dict, X: np.ndarray) -> None:
+    def _check_output(self, fields: dict, X: np.ndarray, nan_count: int) -> None:
         resid = np.abs(fields["newton_residual"])
         bad = ~(resid <= NEWTON_TOLERANCE * np.maximum(1.0, self._range[1] / X))
         if bad.any():
             i = int(np.argmax(bad))
             raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
                               f"(residual {resid[i]:.3g} m)")
+        if nan_count == 0:
+            return
         undefined_ok = fields["solvable"] == 0
         for name, values in fields.items():
             bad = np.isnan(values) & ~undefined_ok

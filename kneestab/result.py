@@ -52,29 +52,41 @@ class Result:
         self.prescribed = prescribed
         self.t = inputs.get("t")
         self.X, self.V, self.FG = inputs["X"], inputs["V"], inputs["FG"]
-        self._fields = {}
-        for name, values in fields.items():
+        self._raw = fields            # float rows of the kernel output, converted on first use
+        self._fields: dict = {}
+
+    def _field(self, name):
+        if name not in self._fields:
+            values = self._raw[name]
             if name in _INTEGER:
                 values = values.astype(np.int64)
             elif name in _BOOLEAN:
                 values = values != 0
             self._fields[name] = values
-        self.eig = np.empty((self.X.size, 2), dtype=np.complex128)
-        self.eig[:, 0] = fields["eig1_re"] + 1j * fields["eig1_im"]
-        self.eig[:, 1] = fields["eig2_re"] + 1j * fields["eig2_im"]
+        return self._fields[name]
 
     def __getattr__(self, name):
-        fields = self.__dict__.get("_fields", {})
-        if name in fields:
-            return fields[name]
+        raw = self.__dict__.get("_raw", {})
+        if name in raw and not name.startswith("eig"):
+            return self._field(name)
         raise AttributeError(f"Result has no field {name!r}; fields: {', '.join(self.names)}")
+
+    @property
+    def eig(self) -> np.ndarray:
+        """(N, 2) complex eigenvalues; column 0 has the larger real part."""
+        if "eig" not in self._fields:
+            eig = np.empty((self.X.size, 2), dtype=np.complex128)
+            eig.real[:, 0], eig.imag[:, 0] = self._raw["eig1_re"], self._raw["eig1_im"]
+            eig.real[:, 1], eig.imag[:, 1] = self._raw["eig2_re"], self._raw["eig2_im"]
+            self._fields["eig"] = eig
+        return self._fields["eig"]
 
     def __len__(self):
         return self.X.size
 
     @property
     def names(self) -> list[str]:
-        return [n for n in self._fields if not n.startswith("eig")]
+        return [n for n in self._raw if not n.startswith("eig")]
 
     @property
     def max_real_eig(self) -> np.ndarray:
@@ -85,7 +97,7 @@ class Result:
         out = {} if self.t is None else {"t": self.t}
         out.update(X=self.X, V=self.V, FG=self.FG)
         for name in self.names:
-            out[name] = self._fields[name]
+            out[name] = self._field(name)
         for k in (0, 1):
             out[f"eig{k + 1}_re"] = self.eig[:, k].real
             out[f"eig{k + 1}_im"] = self.eig[:, k].imag

@@ -20,7 +20,8 @@ def _sample_matrix(X, V, FG, Ee=None, Ef=None):
 
 def _run(backend, model, sample):
     meta = model._meta["sample"]
-    return backend.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 1)
+    return backend.run(meta["function"], list(sample), sample.shape[1],
+                       [model._vector, model._derived], meta["n_out"], 1)[0]
 
 
 def _mp_reference(model, sample):
@@ -90,9 +91,9 @@ def test_backends_agree_either_side_of_force_length_corners(model, variant, comp
 
 def test_prepare_agrees_with_sympy(model, compiled, interpreter):
     meta = model._meta["prepare"]
-    col = model._vector[:, None]
-    c = compiled.run(meta["function"], col, [], meta["n_out"], 1)[:, 0]
-    i = interpreter.run(meta["function"], col, [], meta["n_out"], 1)[:, 0]
+    col = list(model._vector[:, None])
+    c = compiled.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
+    i = interpreter.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
     mpmath.mp.dps = 30
     ref = np.array([float(x) for x in lambdified(KEY, "prepare", "mpmath")(
         params=[mpmath.mpf(v) for v in model._vector])])
@@ -104,6 +105,36 @@ def test_threads_give_identical_results(model, compiled, rng):
     X, V, FG = random_states(model, rng, 50_001)
     sample = _sample_matrix(X, V, FG)
     meta = model._meta["sample"]
-    one = compiled.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 1)
-    two = compiled.run(meta["function"], sample, [model._vector, model._derived], meta["n_out"], 2)
-    np.testing.assert_array_equal(one, two)
+    one = compiled.run(meta["function"], list(sample), X.size, [model._vector, model._derived],
+                       meta["n_out"], 1)
+    two = compiled.run(meta["function"], list(sample), X.size, [model._vector, model._derived],
+                       meta["n_out"], 2)
+    np.testing.assert_array_equal(one[0], two[0])
+    assert one[1] == two[1] == 0
+
+
+def test_broadcast_inputs_equal_full_arrays(model, compiled, rng):
+    """A length-1 field (stride 0) is the same as an array of that value."""
+    X, V, FG = random_states(model, rng, 1000)
+    meta = model._meta["sample"]
+    fixed = [model._vector, model._derived]
+    full = [X, V, FG, np.full(1000, 0.3), np.full(1000, 0.1), np.ones(1000)]
+    brd = [X, V, FG, np.array([0.3]), np.array([0.1]), np.array([1.0])]
+    a = compiled.run(meta["function"], full, 1000, fixed, meta["n_out"], 1)[0]
+    b = compiled.run(meta["function"], brd, 1000, fixed, meta["n_out"], 2)[0]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_nan_outputs_are_counted(model, compiled):
+    """The batch loop counts NaN outputs (unsolvable samples: no extensor force)."""
+    meta = model._meta["sample"]
+    lo, hi = model.valid_range
+    X = np.array([0.7, 0.8])
+    # beyond the extensor's vmax the Hill force is negative: no activation reproduces FG
+    fields = [X, np.array([20.0, 0.1]), np.array([700.0]), np.zeros(1), np.zeros(1), np.zeros(1)]
+    out, nans = compiled.run(meta["function"], fields, 2, [model._vector, model._derived],
+                             meta["n_out"], 1)
+    solvable = out[meta["outputs"].index("solvable")]
+    assert solvable.tolist() == [0.0, 1.0]
+    assert nans == int(np.isnan(out).sum()) > 0
+    assert not np.isnan(out[:, 1]).any()

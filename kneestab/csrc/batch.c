@@ -1,9 +1,11 @@
 /* Batch driver for the generated per-sample kernels (compiled into the same library).
  *
  * Evaluates a CasADi-generated function f(sample[n_sample], fixed_1, ..., fixed_k) -> out[n_out]
- * for n samples held field-major (sample[j*n + i] is field j of sample i), writing
- * out[j*n + i]. Threads split the samples; each has its own work arrays, and the generated
- * code of an SX function is reentrant (it only touches the work arrays it is given).
+ * for n samples. Field j of sample i is fields[j][i * strides[j]] (stride 0 broadcasts one
+ * value, so constant inputs need no array); output field j of sample i goes to out[j*n + i].
+ * NaN outputs are counted, so the caller inspects them only when there are any.
+ * Threads split the samples; each has its own work arrays, and the generated code of an SX
+ * function is reentrant (it only touches the work arrays it is given).
  */
 #include <pthread.h>
 #include <stdlib.h>
@@ -22,13 +24,15 @@ typedef int (*ks_work_t)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_
 typedef struct {
   ks_eval_t f;
   ks_work_t work;
-  const double *sample;
+  const double *const *fields;
+  const long long *strides;
   int n_sample;
   const double *const *fixed;
   int n_fixed;
   double *out;
   int n_out;
   long long n, begin, end;
+  long long nan_count;
   int status;
 } ks_job;
 
@@ -49,11 +53,16 @@ static void *ks_run(void *arg) {
     for (int k = 0; k < job->n_fixed; ++k) argv[k + 1] = job->fixed[k];
     resv[0] = res_buf;
     const long long n = job->n;
+    long long nans = 0;
     for (long long i = job->begin; i < job->end && !job->status; ++i) {
-      for (int j = 0; j < job->n_sample; ++j) in[j] = job->sample[j * n + i];
+      for (int j = 0; j < job->n_sample; ++j) in[j] = job->fields[j][i * job->strides[j]];
       job->status = job->f(argv, resv, iw, w, 0);
-      for (int j = 0; j < job->n_out; ++j) job->out[j * n + i] = res_buf[j];
+      for (int j = 0; j < job->n_out; ++j) {
+        job->out[j * n + i] = res_buf[j];
+        nans += res_buf[j] != res_buf[j];
+      }
     }
+    job->nan_count = nans;
   }
   free(argv);
   free(resv);
@@ -62,10 +71,12 @@ static void *ks_run(void *arg) {
   return NULL;
 }
 
-/* Returns 0 on success, -2 on bad arguments, -1 on allocation failure, else the kernel's code. */
-int ks_batch(ks_eval_t f, ks_work_t work, const double *sample, int n_sample,
-             const double *const *fixed, int n_fixed, double *out, int n_out, long long n,
-             int n_threads) {
+/* Returns 0 on success, -2 on bad arguments, -1 on allocation failure, else the kernel's code;
+ * *nan_count receives the number of NaN outputs. */
+int ks_batch(ks_eval_t f, ks_work_t work, const double *const *fields, const long long *strides,
+             int n_sample, const double *const *fixed, int n_fixed, double *out, int n_out,
+             long long n, int n_threads, long long *nan_count) {
+  *nan_count = 0;
   if (!f || !work || n < 0 || n_sample < 0 || n_sample > KS_MAX_FIELDS || n_out < 1 ||
       n_out > KS_MAX_FIELDS || n_fixed < 0 || n_fixed > KS_MAX_FIXED)
     return -2;
@@ -76,14 +87,15 @@ int ks_batch(ks_eval_t f, ks_work_t work, const double *sample, int n_sample,
   pthread_t threads[64];
   int started[64] = {0};
   for (int t = 0; t < n_threads; ++t) {
-    ks_job job = {f, work, sample, n_sample, fixed, n_fixed, out, n_out, n,
-                  n * t / n_threads, n * (t + 1) / n_threads, 0};
+    ks_job job = {f, work, fields, strides, n_sample, fixed, n_fixed, out, n_out, n,
+                  n * t / n_threads, n * (t + 1) / n_threads, 0, 0};
     jobs[t] = job;
   }
   for (int t = 1; t < n_threads; ++t)
     started[t] = pthread_create(&threads[t], NULL, ks_run, &jobs[t]) == 0;
   ks_run(&jobs[0]);
   int status = jobs[0].status;
+  *nan_count = jobs[0].nan_count;
   for (int t = 1; t < n_threads; ++t) {
     if (started[t]) {
       pthread_join(threads[t], NULL);
@@ -91,8 +103,9 @@ int ks_batch(ks_eval_t f, ks_work_t work, const double *sample, int n_sample,
       ks_run(&jobs[t]); /* thread creation failed: do its share here */
     }
     if (!status) status = jobs[t].status;
+    *nan_count += jobs[t].nan_count;
   }
   return status;
 }
 
-int ks_abi_version(void) { return 1; }
+int ks_abi_version(void) { return 2; }
