@@ -65,12 +65,9 @@ class Newton:
     """
     symbol: sp.Symbol
     residual: sp.Expr
+    slope: sp.Expr  # d residual / d symbol
     guess: sp.Expr
     steps: int
-
-    @property
-    def slope(self) -> sp.Expr:
-        return sp.diff(self.residual, self.symbol)
 
 
 @dataclass
@@ -89,7 +86,8 @@ class Program:
     def newton(self, name: str, residual_of, guess, steps: int) -> sp.Symbol:
         """``residual_of(q)`` builds the residual in the unknown ``q``."""
         sym = sp.Symbol(name, real=True)
-        self.steps.append(Newton(sym, sp.sympify(residual_of(sym)), sp.sympify(guess), steps))
+        residual = sp.sympify(residual_of(sym))
+        self.steps.append(Newton(sym, residual, sp.diff(residual, sym), sp.sympify(guess), steps))
         return sym
 
     def definitions(self) -> dict[sp.Symbol, sp.Expr]:
@@ -98,3 +96,54 @@ class Program:
     @property
     def output_names(self) -> list[str]:
         return [str(s) for s in self.outputs]
+
+
+def hoist_invariants(prepare: Program, sample: Program, group: str = "derived") -> list[str]:
+    """Move every parameter-only sub-expression of ``sample`` into ``prepare``.
+
+    A kernel called per sample would otherwise recompute r/ko, lo*lu, 1/(lmax - l+), ... at
+    every instant. Maximal sub-expressions whose symbols are all inputs other than the
+    per-sample group (parameters and derived quantities), including parameter-only factors
+    of a sum or product, become new symbols ``hoisted_k``: assigned in ``prepare`` and added
+    to the ``group`` input of ``sample``. Booleans are left in place. Returns the new names.
+    """
+    names = {name for name, _ in sample.inputs}
+    fixed = {s for name, group_syms in sample.inputs if name != "sample" for s in group_syms}
+    table: dict[sp.Expr, sp.Symbol] = {}
+
+    def invariant(e):
+        return isinstance(e, sp.Expr) and not e.is_Atom and e.free_symbols and \
+            e.free_symbols <= fixed
+
+    def name_for(e):
+        if e not in table:
+            table[e] = sp.Symbol(f"hoisted_{len(table)}", real=True)
+        return table[e]
+
+    def visit(e):
+        if e.is_Atom:
+            return e
+        if invariant(e):
+            return name_for(e)
+        if isinstance(e, (sp.Add, sp.Mul)):
+            inv = [a for a in e.args if a.free_symbols and a.free_symbols <= fixed]
+            rest = [visit(a) for a in e.args if a not in inv]
+            if len(inv) > 1 or (inv and not inv[0].is_Atom):
+                return e.func(name_for(e.func(*inv)), *rest)
+            return e.func(*inv, *rest)
+        return e.func(*[visit(a) for a in e.args])
+
+    steps = []
+    for step in sample.steps:
+        if isinstance(step, Assign):
+            steps.append(Assign(step.symbol, visit(step.expr)))
+        else:
+            steps.append(Newton(step.symbol, visit(step.residual), visit(step.slope),
+                                visit(step.guess), step.steps))
+    sample.steps = steps
+    assert group in names
+    for expr, sym in table.items():
+        prepare.steps.append(Assign(sym, expr))
+    sample.inputs = [(name, syms + list(table.values()) if name == group else syms)
+                     for name, syms in sample.inputs]
+    return [str(s) for s in table.values()]

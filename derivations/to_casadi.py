@@ -37,20 +37,25 @@ def _fold(op, items):
     return out
 
 
+def _integer_power(base, n: int):
+    """base**n by repeated squaring: CasADi would print ``pow``, a slow libm call."""
+    if n < 0:
+        return 1 / _integer_power(base, -n)
+    result, square = None, base
+    while n:
+        if n & 1:
+            result = square if result is None else result * square
+        n >>= 1
+        if n:
+            square = square * square
+    return ca.SX(1) if result is None else result
+
+
 def _power(base, exponent: sp.Expr):
-    if exponent == sp.S.Half:
-        return ca.sqrt(base)
-    if exponent == -sp.S.Half:
-        return 1 / ca.sqrt(base)
     if exponent.is_Integer:
-        n = int(exponent)
-        if n == -1:
-            return 1 / base
-        if n == 2:
-            return base * base
-        if n < 0:
-            return 1 / base ** (-n)
-        return base ** n
+        return _integer_power(base, int(exponent))
+    if exponent.is_Rational and exponent.q == 2:  # x**(k/2) = sqrt(x)**k
+        return _integer_power(ca.sqrt(base), int(exponent.p))
     return base ** float(exponent)
 
 
@@ -136,11 +141,10 @@ def run_program(program: Program, inputs: dict[str, ca.SX]) -> dict[sp.Symbol, c
             env[step.symbol] = to_casadi(step.expr, env, memo)
         elif isinstance(step, Newton):
             q = to_casadi(step.guess, env, memo)
-            slope = step.slope
             for _ in range(step.steps):
                 local = dict(env)
                 local[step.symbol] = q
-                q = q - to_casadi(step.residual, local) / to_casadi(slope, local)
+                q = q - to_casadi(step.residual, local) / to_casadi(step.slope, local)
             env[step.symbol] = q
     return env
 

@@ -19,7 +19,7 @@ from .flexor import Monoarticular
 from .geometry import hinge
 from .muscle import ForceLength, ForceLengthSlope, HillForceVelocity, HillForceVelocitySlope
 from .parameters import ANALYSIS, BODY, EXTENSOR, FLEXOR, Parameter
-from .program import UNDEFINED, Program, Select, as_flag
+from .program import UNDEFINED, Program, Select, as_flag, hoist_invariants
 
 GEOMETRIES = {"hinge": hinge.Geometry}
 FLEXORS = {"mono": Monoarticular}
@@ -65,6 +65,12 @@ class Variant:
         self.abstract = self._abstract()
         self.prepare = self._prepare()
         self.sample = self._sample()
+        # parameter-only work of the sample kernel is done once, in prepare
+        n = len(self.derived_names)
+        hoisted = hoist_invariants(self.prepare, self.sample)
+        by_name = {str(s.symbol): s.symbol for s in self.prepare.steps}
+        self.prepare.outputs[n:n] = [by_name[h] for h in hoisted]
+        self.derived_names += hoisted
 
     # --- muscle curve arguments ------------------------------------------------------------
     def curve_args(self, s):

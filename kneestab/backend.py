@@ -29,7 +29,8 @@ import numpy as np
 from .errors import ArtefactError, BackendWarning, KernelError
 
 KERNELS_C = "kneestab_kernels.c"
-CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-fast-math"]
+#: -fno-semantic-interposition lets gcc inline CasADi's exported helpers (casadi_sq, ...)
+CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-semantic-interposition"]
 #: below this many samples per thread, extra threads cost more than they save
 SAMPLES_PER_THREAD = 20_000
 

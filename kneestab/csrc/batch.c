@@ -52,16 +52,29 @@ static void *ks_run(void *arg) {
     argv[0] = in;
     for (int k = 0; k < job->n_fixed; ++k) argv[k + 1] = job->fixed[k];
     resv[0] = res_buf;
+    /* local copies: the output stores could otherwise alias the job's fields */
+    const int n_sample = job->n_sample, n_out = job->n_out;
     const long long n = job->n;
+    const double *field[KS_MAX_FIELDS];
+    long long stride[KS_MAX_FIELDS];
+    for (int j = 0; j < n_sample; ++j) {
+      field[j] = job->fields[j];
+      stride[j] = job->strides[j];
+    }
+    double *const out = job->out;
+    const ks_eval_t f = job->f;
     long long nans = 0;
-    for (long long i = job->begin; i < job->end && !job->status; ++i) {
-      for (int j = 0; j < job->n_sample; ++j) in[j] = job->fields[j][i * job->strides[j]];
-      job->status = job->f(argv, resv, iw, w, 0);
-      for (int j = 0; j < job->n_out; ++j) {
-        job->out[j * n + i] = res_buf[j];
-        nans += res_buf[j] != res_buf[j];
+    int status = 0;
+    for (long long i = job->begin; i < job->end && !status; ++i) {
+      for (int j = 0; j < n_sample; ++j) in[j] = field[j][i * stride[j]];
+      status = f(argv, resv, iw, w, 0);
+      for (int j = 0; j < n_out; ++j) {
+        const double y = res_buf[j];
+        out[j * n + i] = y;
+        nans += y != y;
       }
     }
+    job->status = status;
     job->nan_count = nans;
   }
   free(argv);
