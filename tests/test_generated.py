@@ -90,3 +90,16 @@ def test_wheel_ships_generated_files(tmp_path):
     for name in list(manifest["artefacts"]) + ["manifest.json", "__init__.py"]:
         assert f"kneestab/_generated/{name}" in names, name
     assert "kneestab/csrc/batch.c" in names
+    # and an installed (not editable) copy finds and compiles them
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target",
+                    str(target), str(wheel)], check=True, capture_output=True)
+    probe = ("import kneestab, pathlib; m = kneestab.Model(); "
+             "r = m.evaluate([0.75], [0.0], [735.75]); "
+             "print(pathlib.Path(kneestab.__file__).parent, m.backend, r.Ge[0])")
+    env = {**os.environ, "PYTHONPATH": str(target), "KNEESTAB_CACHE": str(tmp_path / "cache")}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, check=True)
+    where, backend_name, Ge = out.stdout.split()
+    assert Path(where) == target / "kneestab" and backend_name == "compiled"
+    assert 0.1 < float(Ge) < 0.3
