@@ -39,7 +39,7 @@ def _demo(args) -> int:
     t, X, V, FG = knee_bend(args.samples, m=model.params["m"], g=model.params["g"])
     res = model.evaluate(X, V, FG, t=t)
     summary = res.summary()
-    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m (README: Parameters)")
+    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m, FG = m (Xddot + g)")
     print(_format_summary(model, summary))
     out = Path(args.out)
     fig = trajectory_figure(res)
