@@ -18,9 +18,11 @@ def _suffix(sym) -> str:
     return str(sym).rsplit("_", 1)[-1]
 
 
-def _power_tex(exp):
-    """'%s' or '(%s)^{exp}' for printers that pass an exponent."""
-    return "%s" if exp is None else r"\left(%s\right)^{" + exp.replace("%", "%%") + "}"
+def _curve_latex(curve, letter: str, printer, exp, prime: str = "") -> str:
+    """``f_{H,e}(v)``-style operator; ``(..)^{exp}`` when the printer passes an exponent."""
+    tex = (rf"f_{{{letter},{_suffix(curve.args[1])}}}{prime}"
+           rf"\left({printer._print(curve.args[0])}\right)")
+    return tex if exp is None else rf"\left({tex}\right)^{{{exp}}}"
 
 
 # --- force-velocity ------------------------------------------------------------------------
@@ -94,7 +96,7 @@ class HillForceVelocity(sp.Function):
         return sp.Piecewise((concentric(v, a, b, c), v >= 0), (eccentric(v, A, B, C), True))
 
     def _latex(self, printer, exp=None):
-        return _power_tex(exp) % rf"f_{{H,{_suffix(self.args[1])}}}\left({printer._print(self.args[0])}\right)"
+        return _curve_latex(self, "H", printer, exp)
 
 
 class HillForceVelocitySlope(sp.Function):
@@ -107,7 +109,7 @@ class HillForceVelocitySlope(sp.Function):
         return sp.diff(expr, v).subs(v, self.args[0])
 
     def _latex(self, printer, exp=None):
-        return _power_tex(exp) % rf"f_{{H,{_suffix(self.args[1])}}}'\left({printer._print(self.args[0])}\right)"
+        return _curve_latex(self, "H", printer, exp, prime="'")
 
 
 # --- force-length --------------------------------------------------------------------------
@@ -132,7 +134,7 @@ class ForceLength(sp.Function):
                             (1, l <= lplus), ((lmax - l) / (lmax - lplus), l < lmax), (0, True))
 
     def _latex(self, printer, exp=None):
-        return _power_tex(exp) % rf"f_{{l,{_suffix(self.args[1])}}}\left({printer._print(self.args[0])}\right)"
+        return _curve_latex(self, "l", printer, exp)
 
 
 class ForceLengthSlope(sp.Function):
@@ -146,7 +148,7 @@ class ForceLengthSlope(sp.Function):
         return sp.piecewise_fold(sp.diff(expr, l)).subs(l, self.args[0])
 
     def _latex(self, printer, exp=None):
-        return _power_tex(exp) % rf"f_{{l,{_suffix(self.args[1])}}}'\left({printer._print(self.args[0])}\right)"
+        return _curve_latex(self, "l", printer, exp, prime="'")
 
 
 CURVES = (HillForceVelocity, HillForceVelocitySlope, ForceLength, ForceLengthSlope)

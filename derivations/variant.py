@@ -126,7 +126,11 @@ class Variant:
         x_range = [prog.assign("X_min", self.geometry.extension_range()[0]),
                    prog.assign("X_max", self.geometry.extension_range()[1])]
         checks = self.constraints()
-        self.constraints_meta = [{"message": msg, "strict": strict} for _, msg, strict in checks]
+        order = list(p)
+        self.constraints_meta = [
+            {"message": msg, "strict": strict,
+             "parameters": sorted((str(s) for s in e.free_symbols), key=order.index)}
+            for e, msg, strict in checks]
         prog.outputs = (list(derived.values()) + x_range
                         + [prog.assign(f"check_{i}", e) for i, (e, _, _) in enumerate(checks)])
         return prog

@@ -99,18 +99,14 @@ class Model:
         checks = out[n_derived + 2:]
         for value, check in zip(checks, prep["constraints"]):
             if not (value > 0 if check["strict"] else value >= 0):
+                values = ", ".join(f"{n}={self._values[n]:g}" for n in check["parameters"])
                 raise ParameterError(f"impossible parameters: {check['message']} is violated "
-                                     f"({self._describe(check['message'])})")
+                                     f"({values})")
         derived = out[:n_derived]
         if not np.all(np.isfinite(derived)):
             bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
             raise ParameterError(f"parameters give non-finite derived quantities {bad}")
         return derived, (float(out[n_derived]), float(out[n_derived + 1]))
-
-    def _describe(self, message: str) -> str:
-        used = [n for n in self._info if n in message.split(" (")[0].replace("*", " ")
-                .replace("/", " ").replace("<", " ").replace(">", " ").replace("-", " ").split()]
-        return ", ".join(f"{n}={self._values[n]:g}" for n in used)
 
     @property
     def valid_range(self) -> tuple[float, float]:
