@@ -199,7 +199,7 @@ def kernel_only(model, threads):
     try:
         meta = model._meta["sample"]
         fixed = [model._vector, model._derived]
-        run = ks_backend.backend().run
+        run = ks_backend.backend_for(model.variant).run
 
         def call(X, V, FG, zeros):
             zero = np.zeros(1)

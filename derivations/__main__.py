@@ -1,7 +1,8 @@
 """``python -m derivations [OUT]``: derive every variant and write the kernels into OUT.
 
 Writes (byte-identical on every run with the pinned SymPy/CasADi):
-  kneestab_kernels.c   all kernels in one translation unit (one compiler call)
+  <variant>.c          the variant's kernels (prepare, sample, kinematics) in one translation
+                       unit, compiled on first use of that variant
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), LaTeX
   <variant>.tex        the analytical conditions as a LaTeX document
@@ -23,10 +24,9 @@ import sympy as sp
 
 from . import latex
 from .to_casadi import casadi_function
-from .variant import SAMPLE_INPUTS, all_variants
+from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
 
 ROOT = Path(__file__).resolve().parent
-KERNELS_C = "kneestab_kernels.c"
 PINNED = {"sympy": "1.14.0", "casadi": "3.8.2"}
 
 
@@ -53,21 +53,36 @@ class Clock:
         self.t = now
 
 
-def metadata(variant, prepare_fn, sample_fn, conds) -> dict:
+def metadata(variant, prepare_fn, sample_fn, kinematics_fn, conds) -> dict:
     return {
         "variant": variant.name, "knee": variant.knee, "flexor": variant.flexor_name,
         "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
                         "description": p.description, "source": p.source,
-                        "positive": p.positive} for p in variant.parameters],
+                        "domain": p.domain, "knee_internal": p.knee_internal}
+                       for p in variant.parameters],
         "prepare": {"function": prepare_fn.name(), "derived": variant.derived_names,
                     "range": ["X_min", "X_max"], "constraints": variant.constraints_meta,
                     "n_out": prepare_fn.numel_out(0)},
         "sample": {"function": sample_fn.name(), "inputs": SAMPLE_INPUTS,
                    "outputs": variant.sample.output_names, "n_out": sample_fn.numel_out(0),
                    "n_instructions": sample_fn.n_instructions()},
+        "c_source": f"{variant.name}.c",
+        "kinematics": {"function": kinematics_fn.name(), "outputs": KINEMATICS,
+                       "n_out": kinematics_fn.numel_out(0)},
         "coordinate": variant.geometry.coordinate_name,
+        "reference_knee_depth": variant.geometry.reference_knee_depth,
         "latex": conds,
     }
+
+
+def _c_code(name: str, functions) -> bytes:
+    """C of several CasADi Functions in one translation unit."""
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        for fn in functions:
+            gen.add(fn)
+        gen.generate(tmp + os.sep)
+        return Path(tmp, f"{name}.c").read_bytes()
 
 
 def derive(out: Path) -> dict:
@@ -81,29 +96,31 @@ def derive(out: Path) -> dict:
     print(f"deriving into {out}")
     artefacts: dict[str, bytes] = {}
     functions = []
-    for variant in all_variants():
-        clock.step(f"{variant.name}: SymPy derivation (geometry, muscles, S, B, a1, a2, "
-                   f"activations, eigenvalues)")
-        prepare_fn, sample_fn = casadi_function(variant.prepare), casadi_function(variant.sample)
-        clock.step(f"{variant.name}: SymPy -> CasADi SX ({sample_fn.n_instructions()} "
-                   f"instructions per sample)")
-        conds = latex.conditions(variant)
-        artefacts[f"{variant.name}.tex"] = latex.document(variant, conds).encode()
-        artefacts[f"{variant.name}.json"] = (json.dumps(
-            metadata(variant, prepare_fn, sample_fn, conds), indent=1) + "\n").encode()
-        clock.step(f"{variant.name}: LaTeX and metadata")
-        for fn in (prepare_fn, sample_fn):
-            artefacts[f"{fn.name()}.casadi"] = fn.serialize().encode()
-            functions.append(fn)
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(KERNELS_C, {"with_header": False})
-        for fn in functions:
-            gen.add(fn)
-        gen.generate(tmp + os.sep)
-        artefacts[KERNELS_C] = Path(tmp, KERNELS_C).read_bytes()
-    clock.step(f"C code generation ({len(functions)} functions in {KERNELS_C})")
+    for knee in GEOMETRIES:
+        for flexor in FLEXORS:
+            variant = Variant(knee, flexor)
+            clock.step(f"{variant.name}: SymPy derivation (geometry, muscles, S, B, a1, a2, "
+                       f"activations, eigenvalues, kinematics)")
+            fns = [casadi_function(p) for p in (variant.prepare, variant.sample,
+                                                variant.kinematics)]
+            clock.step(f"{variant.name}: SymPy -> CasADi SX ({fns[1].n_instructions()} "
+                       f"instructions per sample)")
+            conds = latex.conditions(variant)
+            artefacts[f"{variant.name}.tex"] = latex.document(variant, conds).encode()
+            artefacts[f"{variant.name}.json"] = (json.dumps(
+                metadata(variant, *fns, conds), indent=1) + "\n").encode()
+            clock.step(f"{variant.name}: LaTeX and metadata")
+            functions += fns
+            artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
+    for fn in functions:
+        artefacts[f"{fn.name()}.casadi"] = fn.serialize().encode()
+    clock.step(f"C code generation and .casadi files ({len(functions)} functions)")
     for name, data in sorted(artefacts.items()):
         _write(out / name, data)
+    for stale in out.iterdir():  # artefacts of variants or kernels that no longer exist
+        if stale.suffix in (".c", ".casadi", ".json", ".tex") and stale.name not in artefacts \
+                and stale.name != "manifest.json":
+            stale.unlink()
     sources = sorted(p for p in ROOT.rglob("*.py") if "__pycache__" not in p.parts)
     manifest = {
         "versions": {"sympy": sp.__version__, "casadi": ca.__version__,

@@ -13,6 +13,31 @@ def _tex(expr, names) -> str:
     return sp.latex(expr, symbol_names=names)
 
 
+def geometry_conditions(geo, q, names) -> dict[str, str]:
+    """X and the geometric functions: the virtual-work definition, and for the hinge the
+    paper's Eq. 3-4 it equals (written with alpha and X where they appear)."""
+    coord = sp.latex(q)
+    out = {
+        "Ge": (r"G_e = -\frac{\mathrm{d} l_e/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
+               + coord + "}"),
+        "Gf": (r"G_f = \frac{\mathrm{d} l_f/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
+               + coord + "}"),
+    }
+    if not hasattr(geo, "paper_forms"):
+        out["X"] = r"X = \lVert H - A(" + coord + r") \rVert"
+        return out
+    alpha, X = sp.Symbol("alpha", real=True), sp.Symbol("X", positive=True)
+    angle = {geo.knee_angle(q): alpha}
+    X_of_alpha = geo.leg_extension(q).subs(angle)
+    compact = {**angle, sp.sqrt(sp.trigsimp(sp.expand(X_of_alpha**2))): X}
+    paper = {k: sp.simplify(v.subs(angle)).subs(compact) for k, v in geo.paper_forms(q).items()}
+    out["alpha"] = r"\alpha = " + _tex(geo.knee_angle(q), names)
+    out["X"] = r"X = " + _tex(X_of_alpha, names)
+    out["Ge"] += " = " + _tex(paper["Ge"], names)
+    out["Gf"] += " = " + _tex(paper["Gf"], names)
+    return out
+
+
 def conditions(variant: Variant) -> dict[str, str]:
     """name -> LaTeX equation (without math delimiters)."""
     names = {prm.symbol: prm.latex for prm in variant.parameters}
@@ -21,20 +46,8 @@ def conditions(variant: Variant) -> dict[str, str]:
     geo = variant.geometry
     q = sp.Symbol(geo.coordinate_name, real=True)
     vw = variant.virtual_work
-    coord = sp.latex(q)
-    # display the knee angle and X as symbols where they appear inside longer formulas
-    alpha, X = sp.Symbol("alpha", real=True), sp.Symbol("X", positive=True)
-    angle = {geo.knee_angle(q): alpha}
-    X_of_alpha = geo.leg_extension(q).subs(angle)
-    compact = {**angle, sp.sqrt(sp.trigsimp(sp.expand(X_of_alpha**2))): X}
-    paper = {k: sp.simplify(v.subs(angle)).subs(compact) for k, v in geo.paper_forms(q).items()}
-    out = {
-        "alpha": r"\alpha = " + _tex(geo.knee_angle(q), names),
-        "X": r"X = " + _tex(X_of_alpha, names),
-        "Ge": (r"G_e = -\frac{\mathrm{d} l_e/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
-               + coord + r"} = " + _tex(paper["Ge"], names)),
-        "Gf": (r"G_f = \frac{\mathrm{d} l_f/\mathrm{d}" + coord + r"}{\mathrm{d}X/\mathrm{d}"
-               + coord + r"} = " + _tex(paper["Gf"], names)),
+    out = geometry_conditions(geo, q, names)
+    out.update({
         "dGe_dX": r"\frac{\partial G_e}{\partial X} = " + _tex(vw["dGe_dX"], names),
         "fme": r"f_{me} = " + _tex(A.fme, names),
         "fmf": r"f_{mf} = " + _tex(A.fmf, names),
@@ -49,7 +62,7 @@ def conditions(variant: Variant) -> dict[str, str]:
                  + r"\quad\text{(with margin: } \le -k_{\mathrm{margin}}\text{)}"),
         "case": r"\text{case} = " + _tex(table1_case(S, B), names),
         "eigenvalues": r"\lambda_{1,2} = \frac{a_1}{2} \pm \sqrt{\frac{a_1^2}{4} + a_2}",
-    }
+    })
     g_e, g_f = sp.symbols("G_e G_f", positive=True)
     fme, fmf = sp.symbols("f_me f_mf", real=True)
     act = minimal_activations(FG, g_e * fme, g_f * fmf, S, B, k, guarded=False)

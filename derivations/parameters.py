@@ -23,12 +23,12 @@ class Parameter:
     description: str
     source: str
     latex: str
-    positive: bool = True  # False: only required to be >= 0
+    domain: str = "positive"  # "positive" (> 0), "nonnegative" (>= 0) or "real" (coordinates)
+    knee_internal: bool = False  # scaled with the knee depth (Model.scaled_to_knee_depth)
 
     @property
     def symbol(self) -> sp.Symbol:
-        return sp.Symbol(self.name, positive=True) if self.positive else sp.Symbol(
-            self.name, nonnegative=True)
+        return sp.Symbol(self.name, **{self.domain: True})
 
 
 def _muscle(suffix, label, fiso, vmax, pmax, lopt, dlopt, lmin, lmax, flexion_opt,
@@ -71,7 +71,7 @@ ANALYSIS = [
     Parameter("stiffness_margin", 100.0, "N/m",
               "required net restoring stiffness −m·a2 of the minimal activations; "
               "0 = Eq. 15–16 exactly", "[A] analysis setting", r"k_{\mathrm{margin}}",
-              positive=False),
+              domain="nonnegative"),
 ]
 
 

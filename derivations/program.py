@@ -90,12 +90,72 @@ class Program:
         self.steps.append(Newton(sym, residual, sp.diff(residual, sym), sp.sympify(guess), steps))
         return sym
 
+    def inputs_of(self, expr) -> set[sp.Symbol]:
+        """The input symbols ``expr`` depends on, through the program's definitions."""
+        defs = {s.symbol: (s.expr if isinstance(s, Assign) else s.residual + s.guess)
+                for s in self.steps}
+        seen, todo, found = set(), list(sp.sympify(expr).free_symbols), set()
+        while todo:
+            sym = todo.pop()
+            if sym in seen:
+                continue
+            seen.add(sym)
+            if sym in defs:
+                todo.extend(defs[sym].free_symbols)
+            else:
+                found.add(sym)
+        return found
+
     def definitions(self) -> dict[sp.Symbol, sp.Expr]:
         return {s.symbol: s.expr for s in self.steps if isinstance(s, Assign)}
 
     @property
     def output_names(self) -> list[str]:
         return [str(s) for s in self.outputs]
+
+
+class Jets:
+    """Values with first and second derivatives along a program (forward chain rule).
+
+    ``assign(name, expr)`` defines ``name`` and, from SymPy's partial derivatives of ``expr``
+    with respect to the symbols it uses, ``name_d`` and ``name_dd`` (d/dq, d2/dq2). Each
+    expression stays small however deep the geometry, where differentiating one explicit
+    formula twice would blow up.
+    """
+
+    def __init__(self, prog: Program, q: sp.Symbol):
+        self.prog, self.q = prog, q
+        self.first: dict = {q: sp.Integer(1)}
+        self.second: dict = {q: sp.Integer(0)}
+
+    def assign(self, name: str, expr) -> sp.Symbol:
+        expr = sp.sympify(expr)
+        sym = self.prog.assign(name, expr)
+        deps = sorted((u for u in expr.free_symbols if u in self.first), key=str)
+        grad = {u: sp.diff(expr, u) for u in deps}
+        d1 = sp.Add(*[grad[u] * self.first[u] for u in deps])
+        d2 = sp.Add(*[sp.diff(grad[u], v) * self.first[u] * self.first[v]
+                      for u in deps for v in deps],
+                    *[grad[u] * self.second[u] for u in deps])
+        self.first[sym] = self.prog.assign(f"{name}_d", d1)
+        self.second[sym] = self.prog.assign(f"{name}_dd", d2)
+        return sym
+
+    def d(self, sym):
+        return self.first[sym]
+
+    def dd(self, sym):
+        return self.second[sym]
+
+
+def inline(expr, definitions: dict):
+    """Substitute program definitions until only inputs remain (explicit formula)."""
+    for _ in range(len(definitions) + 1):
+        new = expr.xreplace(definitions)
+        if new == expr:
+            return expr
+        expr = new
+    return expr
 
 
 def hoist_invariants(prepare: Program, sample: Program, group: str = "derived") -> list[str]:

@@ -15,14 +15,15 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import muscle
-from .flexor import Monoarticular
-from .geometry import hinge
+from .flexor import FLEXORS
+from .geometry import hinge, mcr
 from .muscle import ForceLength, ForceLengthSlope, HillForceVelocity, HillForceVelocitySlope
 from .parameters import ANALYSIS, BODY, EXTENSOR, FLEXOR, Parameter
-from .program import UNDEFINED, Program, Select, as_flag, hoist_invariants
+from .program import UNDEFINED, Jets, Program, Select, as_flag, hoist_invariants
 
-GEOMETRIES = {"hinge": hinge.Geometry}
-FLEXORS = {"mono": Monoarticular}
+GEOMETRIES = {"hinge": hinge.Geometry, "mcr": mcr.Geometry}
+#: the four variants of the paper; bi_geometric checks the "bi" approximation
+PAPER_VARIANTS = [(k, f) for k in ("hinge", "mcr") for f in ("mono", "bi")]
 
 #: per-sample inputs; ``prescribed`` = 1 uses Ee_in/Ef_in, 0 the minimal activations.
 SAMPLE_INPUTS = ["X", "V", "FG", "Ee_in", "Ef_in", "prescribed"]
@@ -71,6 +72,7 @@ class Variant:
         by_name = {str(s.symbol): s.symbol for s in self.prepare.steps}
         self.prepare.outputs[n:n] = [by_name[h] for h in hoisted]
         self.derived_names += hoisted
+        self.kinematics = self._kinematics()
 
     # --- muscle curve arguments ------------------------------------------------------------
     def curve_args(self, s):
@@ -98,9 +100,10 @@ class Variant:
         """Replace abstract functions and their X-derivatives by program symbols."""
         A = self.abstract
         derivs = {sp.Derivative(A.Ge, X): values["dGe_dX"], sp.Derivative(A.Gf, X): values["dGf_dX"],
-                  sp.Derivative(A.lme, X): values["dlme_dX"], sp.Derivative(A.lmf, X): values["dlmf_dX"]}
+                  sp.Derivative(A.lme, X): values["dlme_dX"], sp.Derivative(A.lmf, X): values["dlmf_dX"],
+                  sp.Derivative(A.lmf, (X, 2)): values["d2lmf_dX2"]}
         funcs = {A.Ge: values["Ge"], A.Gf: values["Gf"], A.lme: values["lme"], A.lmf: values["lmf"]}
-        return expr.subs(derivs).subs(funcs)
+        return expr.xreplace(derivs).xreplace(funcs)
 
     # --- kernel 1: prepare -----------------------------------------------------------------
     def _prepare(self) -> Program:
@@ -109,7 +112,6 @@ class Variant:
         derived = dict(self.geometry.prepare(prog))
         abc = muscle.abc_from_physiological()
         ecc = muscle.eccentric_constants()
-        path = {"e": self.geometry.extensor_path, "f": self.geometry.flexor_path}
         for s in ("e", "f"):
             phys = {muscle.fiso: p[f"fiso_{s}"], muscle.vmax: p[f"vmax_{s}"],
                     muscle.pmax: p[f"pmax_{s}"]}
@@ -121,25 +123,33 @@ class Variant:
                 derived[f"{n}_{s}"] = prog.assign(f"{n}_{s}", e.subs(hill))
             q_opt = self.geometry.coordinate_from_flexion(
                 prog, f"q_opt_{s}", p[f"flexion_opt_{s}"], derived)
-            derived[f"lpath_opt_{s}"] = prog.assign(f"lpath_opt_{s}", path[s](q_opt))
+            at_opt = self.geometry.build(q_opt, derived)
+            if s == "e":
+                path = at_opt["le"]
+            else:
+                derived.update(self.flexor.prepare(prog, self.geometry, q_opt, derived))
+                path = self.flexor.path(at_opt, derived, lambda name, e: e)
+            derived[f"lpath_opt_{s}"] = prog.assign(f"lpath_opt_{s}",
+                                                    0 if path is None else path)
         self.derived_names = list(derived)
-        x_range = [prog.assign("X_min", self.geometry.extension_range()[0]),
-                   prog.assign("X_max", self.geometry.extension_range()[1])]
-        checks = self.constraints()
+        x_range = [prog.assign(n, e) for n, e in zip(("X_min", "X_max"),
+                                                      self.geometry.extension_range(prog))]
+        checks = self.constraints(prog)
         order = list(p)
         self.constraints_meta = [
             {"message": msg, "strict": strict,
-             "parameters": sorted((str(s) for s in e.free_symbols), key=order.index)}
+             "parameters": sorted((str(s) for s in prog.inputs_of(e) if str(s) in p),
+                                  key=order.index)}
             for e, msg, strict in checks]
         prog.outputs = (list(derived.values()) + x_range
                         + [prog.assign(f"check_{i}", e) for i, (e, _, _) in enumerate(checks)])
         return prog
 
-    def constraints(self):
+    def constraints(self, prog):
         """(expression, message, strict): expression > 0 (strict) or >= 0 must hold;
         impossible parameters are rejected."""
         p = self.p
-        out = list(self.geometry.constraints())
+        out = list(self.geometry.constraints(prog))
         for s, label in (("e", "extensor"), ("f", "flexor")):
             out += [
                 (p[f"fiso_{s}"] * p[f"vmax_{s}"] / 4 - p[f"pmax_{s}"],
@@ -154,6 +164,21 @@ class Variant:
             ]
         return out
 
+    # --- kernel 3: knee kinematics -----------------------------------------------------------
+    def _kinematics(self) -> Program:
+        """Flexion, ICR, moment arms about it and the patella force ratio at each X."""
+        Xs = sp.Symbol("X", real=True)
+        dsym = {name: sp.Symbol(name, real=True) for name in self.derived_names}
+        prog = Program(f"{self.name}_kinematics", [("sample", [Xs]),
+                                                   ("params", list(self.p.values())),
+                                                   ("derived", list(dsym.values()))])
+        q = self.geometry.coordinate_from_extension(prog, Xs, dsym)
+        kin = self.geometry.kinematics(q, dsym, prog.assign)
+        kin["flexion"] = self.geometry.flexion(q)
+        kin["effective_extensor_moment_arm"] = kin["patella_force_ratio"] * kin["tendon_moment_arm"]
+        prog.outputs = [prog.assign(name, kin[name]) for name in KINEMATICS]
+        return prog
+
     # --- kernel 2: one sample --------------------------------------------------------------
     def _sample(self) -> Program:
         p, geo = self.p, self.geometry
@@ -164,30 +189,35 @@ class Variant:
         prog = Program(f"{self.name}_sample",
                        [("sample", sample), ("params", list(p.values())), ("derived", derived_syms)])
 
-        # Geometry by virtual work, chain rule through the knee coordinate q.
+        # Geometry by virtual work (G = -dl_e/dX, dl_f/dX), derivatives by the chain rule
+        # through the knee coordinate q: d/dX = (d/dq)/(dX/dq).
         q = geo.coordinate_from_extension(prog, Xs, dsym)
-        qq = sp.Symbol("q", real=True)
-        Xq, le, lf = (sp.Function(n)(qq) for n in ("X", "l_e", "l_f"))
-        dX = sp.Derivative(Xq, qq)
-        G_e = -sp.Derivative(le, qq) / dX
-        G_f = sp.Derivative(lf, qq) / dX
-        chain = {"Ge": G_e, "Gf": G_f, "dGe_dX": sp.diff(G_e, qq) / dX,
-                 "dGf_dX": sp.diff(G_f, qq) / dX,
-                 "dlme_dX": sp.Derivative(le, qq) / dX, "dlmf_dX": sp.Derivative(lf, qq) / dX}
-        explicit = {Xq: geo.leg_extension(qq), le: geo.extensor_path(qq), lf: geo.flexor_path(qq)}
-        vals = {}
-        for k, fn in (("X", Xq), ("le", le), ("lf", lf)):
-            vals[k] = prog.assign(f"{k}_q", explicit[fn].subs(qq, q))
-            vals["d" + k] = prog.assign(f"d{k}_dq", sp.diff(explicit[fn], qq).subs(qq, q))
-            vals["dd" + k] = prog.assign(f"d2{k}_dq2", sp.diff(explicit[fn], qq, 2).subs(qq, q))
-        sub = {}
-        for k, fn in (("X", Xq), ("le", le), ("lf", lf)):
-            sub[sp.Derivative(fn, (qq, 2))] = vals["dd" + k]
-            sub[sp.Derivative(fn, qq)] = vals["d" + k]
-        out = {}
-        for name in ("Ge", "Gf", "dGe_dX", "dGf_dX", "dlme_dX", "dlmf_dX"):
-            out[name] = prog.assign(name, chain[name].subs(sub))
-        self.virtual_work = chain  # for LaTeX
+        jets = Jets(prog, q)
+        pts = geo.build(q, dsym, jets.assign)
+        flexor_path = self.flexor.path(pts, dsym, jets.assign)
+        X1, X2 = jets.d(pts["X"]), jets.dd(pts["X"])
+
+        def per_X(v):
+            v1, v2 = jets.d(v), jets.dd(v)
+            return v1 / X1, (v2 * X1 - v1 * X2) / X1**3
+
+        (dle, d2le), (dlf, d2lf) = per_X(pts["le"]), per_X(pts["lf"])
+        out = {"Ge": prog.assign("Ge", -dle), "dGe_dX": prog.assign("dGe_dX", -d2le),
+               "Gf": prog.assign("Gf", dlf), "dGf_dX": prog.assign("dGf_dX", d2lf),
+               "dlme_dX": prog.assign("dlme_dX", dle)}
+        if flexor_path is None:       # constant flexor length (biarticular approximation)
+            lmf = p["lopt_f"]
+            out["dlmf_dX"], out["d2lmf_dX2"] = sp.Integer(0), sp.Integer(0)
+        else:
+            lmf = p["lopt_f"] + flexor_path - dsym["lpath_opt_f"]
+            dlp, d2lp = per_X(flexor_path)
+            out["dlmf_dX"] = prog.assign("dlmf_dX", dlp)
+            out["d2lmf_dX2"] = prog.assign("d2lmf_dX2", d2lp)
+        qq = sp.Symbol("q", real=True)  # the same chain with abstract functions, for LaTeX
+        Xf, lef = sp.Function("X")(qq), sp.Function("l_e")(qq)
+        G_e = -sp.Derivative(lef, qq) / sp.Derivative(Xf, qq)
+        self.virtual_work = {"Ge": G_e, "dGe_dX": sp.diff(G_e, qq) / sp.Derivative(Xf, qq)}
+        vals = {"X": pts["X"], "le": pts["le"]}
 
         out["knee_coordinate"] = prog.assign("knee_coordinate", q)
         out["knee_angle"] = prog.assign("knee_angle", sp.pi - geo.flexion(q))
@@ -196,9 +226,9 @@ class Variant:
 
         # Muscles (Eq. 6-9): rigid tendon, length offset from the optimum angle.
         out["lme"] = prog.assign("lme", p["lopt_e"] + vals["le"] - dsym["lpath_opt_e"])
-        out["lmf"] = prog.assign("lmf", p["lopt_f"] + vals["lf"] - dsym["lpath_opt_f"])
+        out["lmf"] = prog.assign("lmf", lmf)
         out["vme"] = prog.assign("vme", out["Ge"] * Vs)
-        out["vmf"] = prog.assign("vmf", self.flexor.shortening_velocity(out["Gf"], Vs))
+        out["vmf"] = prog.assign("vmf", -out["dlmf_dX"] * Vs)
         for s, l, v in (("e", out["lme"], out["vme"]), ("f", out["lmf"], out["vmf"])):
             fl_args, fv_args = self.curve_args(s)
             out[f"fl{s}"] = prog.assign(f"fl{s}", ForceLength(l, *fl_args))
@@ -253,6 +283,10 @@ class Variant:
         defined = {str(s.symbol): s.symbol for s in prog.steps}
         prog.outputs = [defined[n] for n in names]
         return prog
+
+
+KINEMATICS = ["flexion", "icr_x", "icr_y", "tendon_moment_arm", "flexor_moment_arm",
+              "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm"]
 
 
 def table1_case(S, B):

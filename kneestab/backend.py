@@ -1,8 +1,8 @@
 """Loading the generated kernels: compiled C (default) or CasADi's interpreter (fallback).
 
-The C of ``generated/kneestab_kernels.c`` and the batch driver ``csrc/batch.c`` are compiled
-with the system C compiler, once, into a per-user cache (``KNEESTAB_CACHE``, default
-``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources, the compiler and its version,
+Each variant's C (``generated/<variant>.c``) and the batch driver ``csrc/batch.c`` are
+compiled with the system C compiler on first use of the variant, once, into a per-user cache
+(``KNEESTAB_CACHE``, default ``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources, the compiler and its version,
 the flags, CasADi's version and the platform. The library is written under a temporary name
 and moved into place atomically, so concurrent first imports are safe. If no compiler is found
 or compiling fails, the ``.casadi`` files are run by CasADi's interpreter, with one warning.
@@ -28,7 +28,6 @@ import numpy as np
 
 from .errors import ArtefactError, BackendWarning, KernelError
 
-KERNELS_C = "kneestab_kernels.c"
 #: -fno-semantic-interposition lets gcc inline CasADi's exported helpers (casadi_sq, ...)
 CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-semantic-interposition"]
 #: below this many samples per thread, extra threads cost more than they save
@@ -106,12 +105,13 @@ def _casadi_version() -> str:
         return "unknown"
 
 
-def build_library(artefacts: Artefacts, verbose: bool = False) -> Path:
-    """Compile (or find in the cache) the shared library; returns its path."""
+def build_library(artefacts: Artefacts, variant: str, verbose: bool = False) -> Path:
+    """Compile (or find in the cache) the shared library of one variant; returns its path."""
     cc = _compiler()
     if cc is None:
         raise KernelError("no C compiler found (set CC, or install gcc/cc)")
-    sources = [artefacts.bytes(KERNELS_C), _csrc().read_bytes()]
+    c_name = artefacts.variants[variant]["c_source"]
+    sources = [artefacts.bytes(c_name), _csrc().read_bytes()]
     key = hashlib.sha256()
     for part in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
                            _casadi_version().encode(), platform.platform().encode(),
@@ -119,12 +119,12 @@ def build_library(artefacts: Artefacts, verbose: bool = False) -> Path:
         key.update(hashlib.sha256(part).digest())
     digest = key.hexdigest()[:20]
     cache = cache_dir()
-    target = cache / f"kneestab-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
+    target = cache / f"kneestab-{variant}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
     if target.exists():
         return target
     cache.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
-        c_file = Path(tmp, KERNELS_C)
+        c_file = Path(tmp, c_name)
         c_file.write_bytes(sources[0])
         lib_tmp = Path(tmp, "kneestab.so")
         cmd = cc + CFLAGS + [str(c_file), str(_csrc()), "-o", str(lib_tmp), "-lm"]
@@ -141,10 +141,10 @@ def build_library(artefacts: Artefacts, verbose: bool = False) -> Path:
 
 
 class CompiledBackend:
-    """Per-sample kernels driven by the C batch loop on NumPy buffers (ctypes)."""
+    """One variant's kernels driven by the C batch loop on NumPy buffers (ctypes)."""
     name = "compiled"
 
-    def __init__(self, artefacts: Artefacts, library: Path):
+    def __init__(self, library: Path):
         self.library = library
         self._lib = ctypes.CDLL(str(library.resolve()))
         if self._lib.ks_abi_version() != 2:
@@ -228,35 +228,63 @@ _lock = threading.Lock()
 _state: dict = {}
 
 
+def _artefacts_locked() -> Artefacts:
+    if "artefacts" not in _state:
+        _state["artefacts"] = Artefacts()
+    return _state["artefacts"]
+
+
 def artefacts() -> Artefacts:
     with _lock:
-        if "artefacts" not in _state:
-            _state["artefacts"] = Artefacts()
-        return _state["artefacts"]
+        return _artefacts_locked()
 
 
-def backend():
-    """The process-wide backend, chosen on first use."""
+class Kernels:
+    """Runs a variant's kernels: compiled on first use of the variant (cached on disk), or by
+    CasADi's interpreter if that is forced or compiling is impossible (one warning)."""
+
+    def __init__(self, art: Artefacts, choice: str):
+        self.artefacts, self.choice = art, choice
+        self._compiled: dict[str, CompiledBackend] = {}
+        self._interpreter = InterpreterBackend(art)
+        self._warned = False
+        self._lock = threading.Lock()
+
+    def for_variant(self, variant: str):
+        if self.choice == "interpreter":
+            return self._interpreter
+        with self._lock:
+            if variant in self._compiled:
+                return self._compiled[variant]
+            try:
+                backend = CompiledBackend(build_library(self.artefacts, variant))
+            except (KernelError, OSError) as exc:
+                if self.choice == "compiled":
+                    raise
+                if not self._warned:
+                    warnings.warn(f"kneestab: compiled kernels unavailable ({exc}); using "
+                                  "CasADi's interpreter, about 10x slower", BackendWarning,
+                                  stacklevel=4)
+                    self._warned = True
+                return self._interpreter
+            self._compiled[variant] = backend
+            return backend
+
+
+def kernels() -> Kernels:
+    """The process-wide kernel runner; KNEESTAB_BACKEND=compiled|interpreter forces one."""
     with _lock:
-        if "backend" in _state:
-            return _state["backend"]
-    art = artefacts()
-    choice = os.environ.get("KNEESTAB_BACKEND", "").strip().lower() or "auto"
-    if choice not in ("auto", "compiled", "interpreter"):
-        raise ValueError(f"KNEESTAB_BACKEND={choice!r}: use 'compiled' or 'interpreter'")
-    chosen = None
-    if choice in ("auto", "compiled"):
-        try:
-            chosen = CompiledBackend(art, build_library(art))
-        except (KernelError, OSError) as exc:
-            if choice == "compiled":
-                raise
-            warnings.warn(f"kneestab: compiled kernels unavailable ({exc}); using CasADi's "
-                          "interpreter, about 2-5x slower", BackendWarning, stacklevel=3)
-    if chosen is None:
-        chosen = InterpreterBackend(art)
-    with _lock:
-        return _state.setdefault("backend", chosen)
+        if "kernels" not in _state:
+            choice = os.environ.get("KNEESTAB_BACKEND", "").strip().lower() or "auto"
+            if choice not in ("auto", "compiled", "interpreter"):
+                raise ValueError(f"KNEESTAB_BACKEND={choice!r}: use 'compiled' or 'interpreter'")
+            _state["kernels"] = Kernels(_artefacts_locked(), choice)
+        return _state["kernels"]
+
+
+def backend_for(variant: str):
+    """The backend (compiled or interpreter) that runs ``variant``'s kernels."""
+    return kernels().for_variant(variant)
 
 
 def threads_for(n: int) -> int:

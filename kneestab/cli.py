@@ -8,9 +8,10 @@ from pathlib import Path
 
 def _build(args) -> int:
     from . import backend
-    be = backend.backend()
-    where = getattr(be, "library", None)
-    print(f"kneestab backend: {be.name}" + (f" ({where})" if where else ""))
+    for variant in backend.artefacts().variants:
+        be = backend.backend_for(variant)
+        where = getattr(be, "library", None)
+        print(f"{variant:20s} {be.name}" + (f" ({where})" if where else ""), flush=True)
     return 0
 
 
@@ -69,7 +70,7 @@ def _params(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("build", help="compile the kernels (once, into the cache)").set_defaults(
+    sub.add_parser("build", help="compile every variant's kernels (once, into the cache)").set_defaults(
         func=_build)
     params = sub.add_parser("params", help="table of parameters, defaults, units, sources")
     params.add_argument("--knee", default="hinge")

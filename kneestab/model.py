@@ -11,8 +11,9 @@ from . import backend as _backend
 from .errors import InputError, KernelError, ParameterError, RangeError
 from .result import Result
 
-KNEES = ("hinge",)
-FLEXORS = ("mono",)
+KNEES = ("hinge", "mcr")
+#: "bi" is the paper's biarticular approximation; "bi_geometric" the path it approximates
+FLEXORS = ("mono", "bi", "bi_geometric")
 #: |X(q) - X| / X accepted after the in-kernel Newton inversion. Newton itself converges to a
 #: few ulp (the tests check it); X(q) is evaluated to eps*(lo+lu)/X, hence the relative form.
 NEWTON_TOLERANCE = 1e-12
@@ -25,7 +26,8 @@ class ParameterInfo:
     unit: str
     description: str
     source: str
-    positive: bool
+    domain: str           # "positive", "nonnegative" or "real"
+    knee_internal: bool   # scaled by scaled_to_knee_depth
 
 
 def _variant_meta(knee: str, flexor: str) -> dict:
@@ -46,6 +48,7 @@ class Model:
     def __init__(self, knee: str = "hinge", flexor: str = "mono", **params: float):
         self.knee, self.flexor = knee, flexor
         self._meta = _variant_meta(knee, flexor)
+        self.variant = self._meta["variant"]
         self._info = {p["name"]: ParameterInfo(**p) for p in self._meta["parameters"]}
         values = {name: info.default for name, info in self._info.items()}
         values.update(self._checked(params))
@@ -83,16 +86,16 @@ class Model:
             if not math.isfinite(x):
                 raise ParameterError(f"parameter {name} must be finite, got {x}")
             info = self._info[name]
-            if info.positive and x <= 0:
+            if info.domain == "positive" and x <= 0:
                 raise ParameterError(f"parameter {name} must be > 0 ({info.unit}), got {x}")
-            if not info.positive and x < 0:
+            if info.domain == "nonnegative" and x < 0:
                 raise ParameterError(f"parameter {name} must be >= 0 ({info.unit}), got {x}")
             out[name] = x
         return out
 
     def _prepare(self):
         prep = self._meta["prepare"]
-        out, _ = _backend.backend().run(prep["function"], list(self._vector[:, None]), 1, [],
+        out, _ = self._kernels.run(prep["function"], list(self._vector[:, None]), 1, [],
                                         prep["n_out"], 1)
         out = out[:, 0]
         n_derived = len(prep["derived"])
@@ -113,9 +116,54 @@ class Model:
         """Open interval (X_min, X_max) of leg extension in which the geometry is defined."""
         return self._range
 
+    def scaled_to_knee_depth(self, depth: float) -> "Model":
+        """A new model with every knee-internal coordinate (ligament attachments, patella,
+        tuberosity, flexor insertion; hinge: r, ku, kuf) scaled by depth / reference depth.
+
+        ``reference_knee_depth`` (m) is the anteroposterior knee depth, measured with a
+        caliper, that the default geometry stands for.
+        """
+        try:
+            depth = float(depth)
+        except (TypeError, ValueError):
+            raise ParameterError(f"knee depth must be a number, got {depth!r}") from None
+        if not (math.isfinite(depth) and depth > 0):
+            raise ParameterError(f"knee depth must be finite and > 0 m, got {depth}")
+        factor = depth / self.reference_knee_depth
+        return self.with_params(**{n: self._values[n] * factor
+                                   for n, info in self._info.items() if info.knee_internal})
+
+    @property
+    def reference_knee_depth(self) -> float:
+        """Knee depth (m) the knee-internal defaults stand for."""
+        return float(self._meta["reference_knee_depth"])
+
+    def kinematics(self, X) -> dict[str, np.ndarray]:
+        """Knee kinematics at leg extensions X (femur frame, SI): ``flexion``, ``icr_x``,
+        ``icr_y`` (instantaneous centre of rotation; the hinge's is its centre), moment arms
+        about it of the patellar tendon, the flexor and the ground reaction force
+        (``tendon_moment_arm``, ``flexor_moment_arm``, ``grf_moment_arm``), the patella force
+        ratio Fpt/Fq (1 for the hinge) and ``effective_extensor_moment_arm`` = ratio x
+        tendon arm, so that Ge = effective_extensor_moment_arm / grf_moment_arm."""
+        data = _as_arrays({"X": X})
+        self._check_range(data["X"])
+        meta = self._meta["kinematics"]
+        out, nan_count = self._kernels.run(meta["function"], [data["X"]], data["X"].size,
+                                                [self._vector, self._derived], meta["n_out"],
+                                                _backend.threads_for(data["X"].size))
+        if nan_count:
+            i = int(np.argmax(np.isnan(out).any(axis=0)))
+            raise KernelError(f"kinematics produced NaN at X[{i}]={data['X'][i]:g}")
+        return dict(zip(meta["outputs"], out))
+
+    @property
+    def _kernels(self):
+        return _backend.backend_for(self.variant)
+
     @property
     def backend(self) -> str:
-        return _backend.backend().name
+        """'compiled' or 'interpreter': what runs this model's kernels."""
+        return self._kernels.name
 
     # --- evaluation --------------------------------------------------------------------------
     def evaluate(self, X, V, FG, Ee=None, Ef=None, t=None) -> Result:
@@ -145,7 +193,7 @@ class Model:
         fields = [data["X"], data["V"], data["FG"], data.get("Ee", zero), data.get("Ef", zero),
                   np.ones(1) if prescribed else zero]
         meta = self._meta["sample"]
-        out, nan_count = _backend.backend().run(meta["function"], fields, n,
+        out, nan_count = self._kernels.run(meta["function"], fields, n,
                                                 [self._vector, self._derived], meta["n_out"],
                                                 _backend.threads_for(n))
         fields = dict(zip(meta["outputs"], out))
@@ -154,12 +202,15 @@ class Model:
 
     def _check_range(self, X: np.ndarray) -> None:
         lo, hi = self._range
-        bad = ~((X > lo) & (X < hi))
+        closed_low = self.knee == "mcr"   # MCR: X(flexion_max) is part of the range
+        bad = ~(((X >= lo) if closed_low else (X > lo)) & (X < hi))
         if bad.any():
             i = int(np.argmax(bad))
+            left = "[" if closed_low else "("
             raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
-                             f"({lo:g}, {hi:g}) m (open interval: the knee must not be fully "
-                             f"straight, lo + lu = {hi:g} m)")
+                             f"{left}{lo:g}, {hi:g}) m (the knee must not be fully straight, "
+                             f"lo + lu = {hi:g} m" + (", nor flexed beyond flexion_max)"
+                                                      if closed_low else ")"))
 
     def _check_output(self, fields: dict, X: np.ndarray, nan_count: int) -> None:
         resid = np.abs(fields["newton_residual"])

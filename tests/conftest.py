@@ -21,7 +21,7 @@ def variant():
 
 @pytest.fixture(scope="session")
 def compiled():
-    return backend.CompiledBackend(backend.artefacts(), backend.build_library(backend.artefacts()))
+    return backend.CompiledBackend(backend.build_library(backend.artefacts(), "hinge_mono"))
 
 
 @pytest.fixture(scope="session")

@@ -42,7 +42,7 @@ def _json(out):
 @pytest.mark.slow
 def test_compiles_once_into_the_cache_and_reuses_it(tmp_path):
     first = _json(_probe(tmp_path))
-    libs = list((tmp_path / "cache").glob("kneestab-*.so"))
+    libs = list((tmp_path / "cache").glob("kneestab-hinge_mono-*.so"))
     assert first["backend"] == "compiled" and len(libs) == 1 and not first["warnings"]
     mtime = libs[0].stat().st_mtime_ns
     second = _json(_probe(tmp_path))
@@ -72,9 +72,9 @@ def test_cache_key_covers_compiler_flags(tmp_path, monkeypatch):
     from kneestab import backend
     monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
     art = backend.artefacts()
-    a = backend.build_library(art)
+    a = backend.build_library(art, "hinge_mono")
     monkeypatch.setattr(backend, "CFLAGS", backend.CFLAGS + ["-DKNEESTAB_TEST_FLAG"])
-    b = backend.build_library(art)
+    b = backend.build_library(art, "hinge_mono")
     assert a != b and a.exists() and b.exists()
 
 

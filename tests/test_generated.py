@@ -44,7 +44,7 @@ def test_manifest_hashes_match_files():
 
 def test_corrupt_artefact_is_refused(tmp_path):
     shutil.copytree(GENERATED, tmp_path / "g")
-    target = tmp_path / "g" / "kneestab_kernels.c"
+    target = tmp_path / "g" / "hinge_mono.c"
     target.write_bytes(target.read_bytes().replace(b"sqrt", b"sqrf", 1))
     with pytest.raises(ArtefactError, match="does not match its manifest hash"):
         backend.Artefacts(tmp_path / "g")

@@ -26,13 +26,14 @@ PARAMETERS = [
     Parameter("ko", 0.43, "m", "knee centre to the extensor origin along the thigh axis",
               KNEEEXT, r"k_o"),
     Parameter("ku", 0.08, "m", "knee centre to the patellar-tendon insertion along the shank",
-              KNEEEXT, r"k_u"),
-    Parameter("r", 0.37 / (2 * math.pi), "m", "knee centre to the mid-patella (= 0.37/2π; r ≤ ku, r ≤ ko)",
-              KNEEEXT, r"r"),
+              KNEEEXT, r"k_u", knee_internal=True),
+    Parameter("r", 0.37 / (2 * math.pi), "m",
+              "knee centre to the mid-patella (= 0.37/2π; r ≤ ku, r ≤ ko)", KNEEEXT, r"r",
+              knee_internal=True),
     Parameter("kof", 0.43, "m", "knee centre to the flexor origin along the thigh axis",
               ASSUMED, r"k_{of}"),
     Parameter("kuf", 0.04, "m", "knee centre to the flexor insertion along the shank axis",
-              ASSUMED, r"k_{uf}"),
+              ASSUMED, r"k_{uf}", knee_internal=True),
 ]
 lo, lu, ko, ku, r, kof, kuf = (p.symbol for p in PARAMETERS)
 
@@ -45,13 +46,23 @@ def knee_angle(beta):
     return 2 * beta + sp.asin(r / ko * sp.sin(beta)) + sp.asin(r / ku * sp.sin(beta))
 
 
-def points(beta):
-    """All geometric points as functions of beta (femur frame)."""
+def _identity(name, expr):
+    return expr
+
+
+def _distance(p, q):
+    d = p - q
+    return sp.sqrt(d[0] ** 2 + d[1] ** 2)
+
+
+def build(beta, let=_identity):
+    """All points and path lengths at patella angle beta (femur frame). ``let(name, expr)``
+    names intermediate values (program symbols with derivatives) or returns the formula."""
     alpha = knee_angle(beta)
     shank = sp.Matrix([-sp.sin(alpha), sp.cos(alpha)])
     thigh = sp.Matrix([0, 1])
     phi = sp.pi - beta - sp.asin(r / ko * sp.sin(beta))  # angle OKP, opening anteriorly
-    return {
+    pts = {
         "knee": sp.Matrix([0, 0]),
         "hip": lo * thigh,
         "ankle": lu * shank,
@@ -61,30 +72,32 @@ def points(beta):
         "flexor_origin": kof * thigh,
         "flexor_insertion": kuf * shank,
     }
+    pts["ankle"] = sp.Matrix([let("ankle_x", pts["ankle"][0]), let("ankle_y", pts["ankle"][1])])
+    pts["X"] = let("X_q", _distance(pts["hip"], pts["ankle"]))
+    # quadriceps + patellar tendon over the patella; straight monoarticular flexor
+    pts["le"] = let("le_q", _distance(pts["extensor_origin"], pts["patella"])
+                    + _distance(pts["patella"], pts["tendon_insertion"]))
+    pts["lf"] = let("lf_q", _distance(pts["flexor_origin"], pts["flexor_insertion"]))
+    return pts
 
 
-def _distance(p, q):
-    d = p - q
-    return sp.sqrt(d[0] ** 2 + d[1] ** 2)
+def points(beta):
+    return build(beta)
 
 
 def leg_extension(beta):
     """X = |hip - ankle|."""
-    pts = points(beta)
-    return _distance(pts["hip"], pts["ankle"])
+    return build(beta)["X"]
 
 
 def extensor_path(beta):
     """Quadriceps + patellar tendon path: |O P| + |P T|."""
-    pts = points(beta)
-    return (_distance(pts["extensor_origin"], pts["patella"])
-            + _distance(pts["patella"], pts["tendon_insertion"]))
+    return build(beta)["le"]
 
 
 def flexor_path(beta):
     """Straight monoarticular flexor between its femoral and tibial attachments."""
-    pts = points(beta)
-    return _distance(pts["flexor_origin"], pts["flexor_insertion"])
+    return build(beta)["lf"]
 
 
 def paper_forms(beta):
@@ -115,6 +128,7 @@ class Geometry:
     name = NAME
     parameters = PARAMETERS
     coordinate_name = "beta"
+    reference_knee_depth = 0.10  # [A] knee depth the defaults (r, ku, kuf) stand for
 
     def prepare(self, prog: Program):
         """Parameter-only quantities, computed once per parameter set."""
@@ -123,7 +137,7 @@ class Geometry:
             sp.pi / (2 + r / ko + r / ku), STEPS_COLD)
         return {"beta_straight": beta_straight}
 
-    def extension_range(self):
+    def extension_range(self, prog):
         """Open interval of X: knee angle strictly between 0 and pi (Ge -> inf at pi)."""
         return sp.Abs(lo - lu), lo + lu
 
@@ -143,10 +157,26 @@ class Geometry:
     def flexion(self, q):
         return sp.pi - knee_angle(q)
 
+    def build(self, q, derived, let=_identity):
+        return build(q, let)
+
+    def kinematics(self, q, derived, let=_identity):
+        """Moment arms about the knee centre K (the fixed centre of rotation)."""
+        pts = build(q, let)
+        alpha = knee_angle(q)
+        return {
+            "icr_x": sp.Integer(0), "icr_y": sp.Integer(0),
+            "tendon_moment_arm": r * sp.sin(q),
+            "flexor_moment_arm": kof * kuf * sp.sin(alpha) / pts["lf"],
+            "grf_moment_arm": lo * lu * sp.sin(alpha) / pts["X"],
+            "patella_force_ratio": sp.Integer(1),  # frictionless pulley: equal tensions
+        }
+
     leg_extension = staticmethod(leg_extension)
     extensor_path = staticmethod(extensor_path)
     flexor_path = staticmethod(flexor_path)
-    constraints = staticmethod(constraints)
+    def constraints(self, prog):
+        return constraints()
     paper_forms = staticmethod(paper_forms)
     knee_angle = staticmethod(knee_angle)
     points = staticmethod(points)
