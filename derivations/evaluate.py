@@ -103,3 +103,68 @@ def lambdified(variant_key: tuple[str, str], kernel: str, module: str = "numpy",
     from .variant import Variant
     variant = Variant(*variant_key)
     return Lambdified(getattr(variant, kernel), module, cse)
+
+
+class ProgramFunction:
+    """A whole program printed as one Python function (SymPy's printers, one ``exec``).
+
+    Much cheaper to build than one ``lambdify`` per step for programs of thousands of steps
+    (the moving-centre knee); used for the high-precision mpmath references of the tests.
+    """
+
+    def __init__(self, program: Program, module: str = "mpmath"):
+        import mpmath
+        from sympy.printing.pycode import MpmathPrinter
+
+        self.program = program
+        printer = MpmathPrinter({"fully_qualified_modules": True}) if module == "mpmath" \
+            else _WherePrinter({"fully_qualified_modules": True})
+        inputs = [s for _, group in program.inputs for s in group]
+        names = {UNDEFINED: sp.Symbol("v_undefined", real=True)}
+        for i, s in enumerate(inputs):
+            names[s] = sp.Symbol(f"v_in{i}", real=True)
+        lines = []
+        temporaries = sp.numbered_symbols("t_", real=True)
+
+        def emit(expr, indent="    "):
+            """Print ``expr`` after common-subexpression elimination (a big expression
+            printed as one line is slow for Python to compile); returns the final text."""
+            reps, (reduced,) = sp.cse(_expand(expr).xreplace(names), symbols=temporaries)
+            for sym, sub in reps:
+                lines.append(f"{indent}{sym} = {printer.doprint(sub)}")
+            return printer.doprint(reduced)
+
+        for k, step in enumerate(program.steps):
+            target = sp.Symbol(f"v_{k}", real=True)
+            if isinstance(step, Assign):
+                lines.append(f"    {target} = {emit(step.expr)}")
+            else:
+                lines.append(f"    {target} = {emit(step.guess)}")
+                lines.append(f"    for _ in range({step.steps}):")
+                names[step.symbol] = target
+                res, slope = emit(step.residual, " " * 8), emit(step.slope, " " * 8)
+                lines.append(f"        {target} = {target} - ({res}) / ({slope})")
+            names[step.symbol] = target
+        args = ", ".join(str(names[s]) for s in inputs)
+        outs = ", ".join(str(names[s]) for s in program.outputs)
+        nan = "mpmath.mpf('nan')" if module == "mpmath" else "float('nan')"
+        source = (f"def program({args}):\n    v_undefined = {nan}\n" + "\n".join(lines)
+                  + f"\n    return [{outs}]\n")
+        namespace = {"mpmath": mpmath, "numpy": np, "functools": functools}
+        exec(compile(source, f"<{program.name}>", "exec"), namespace)
+        self._fn = namespace["program"]
+
+    def __call__(self, **groups):
+        values = []
+        for name, symbols in self.program.inputs:
+            given = list(groups[name])
+            if len(given) != len(symbols):
+                raise ValueError(f"{name}: expected {len(symbols)} values, got {len(given)}")
+            values += given
+        return self._fn(*values)
+
+
+@lru_cache(maxsize=None)
+def program_function(variant_key: tuple[str, str], kernel: str, module: str = "mpmath"):
+    from .variant import Variant
+    return ProgramFunction(getattr(Variant(*variant_key), kernel), module)

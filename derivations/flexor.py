@@ -18,6 +18,7 @@ import sympy as sp
 
 from .muscle import ForceLength, HillForceVelocity
 from .parameters import Parameter
+from .program import Jets
 
 
 def hip_flexion(pts):
@@ -70,9 +71,10 @@ class BiarticularGeometric:
 
     def prepare(self, prog, geometry, q_opt, derived):
         """Hip moment arm from the knee moment arm |dl_f/dflexion| at the optimum angle."""
-        q = sp.Symbol("q", real=True)
-        pts = geometry.build(q, derived)
-        arm = sp.Abs(sp.diff(pts["lf"], q) / sp.diff(geometry.flexion(q), q)).subs(q, q_opt)
+        jets = Jets(prog, q_opt, prefix="hiparm_")
+        pts = geometry.build(q_opt, derived, jets.assign)
+        flexion = jets.assign("flexion", geometry.flexion(q_opt))
+        arm = prog.assign("knee_flexor_arm_opt", sp.Abs(jets.d(pts["lf"]) / jets.d(flexion)))
         ratio = sp.Symbol("hip_knee_ratio", positive=True)
         return {"hip_moment_arm": prog.assign("hip_moment_arm", ratio * arm)}
 

@@ -83,6 +83,11 @@ class Program:
         self.steps.append(Assign(sym, sp.sympify(expr)))
         return sym
 
+    def namer(self, prefix: str):
+        """A ``let(name, expr)`` that assigns program symbols ``prefix_name``: geometry built
+        through it stays a chain of small expressions."""
+        return lambda name, expr: self.assign(f"{prefix}_{name}", expr)
+
     def newton(self, name: str, residual_of, guess, steps: int) -> sp.Symbol:
         """``residual_of(q)`` builds the residual in the unknown ``q``."""
         sym = sp.Symbol(name, real=True)
@@ -123,13 +128,14 @@ class Jets:
     formula twice would blow up.
     """
 
-    def __init__(self, prog: Program, q: sp.Symbol):
-        self.prog, self.q = prog, q
+    def __init__(self, prog: Program, q: sp.Symbol, prefix: str = ""):
+        self.prog, self.q, self.prefix = prog, q, prefix
         self.first: dict = {q: sp.Integer(1)}
         self.second: dict = {q: sp.Integer(0)}
 
     def assign(self, name: str, expr) -> sp.Symbol:
         expr = sp.sympify(expr)
+        name = self.prefix + name
         sym = self.prog.assign(name, expr)
         deps = sorted((u for u in expr.free_symbols if u in self.first), key=str)
         grad = {u: sp.diff(expr, u) for u in deps}

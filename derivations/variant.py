@@ -123,7 +123,7 @@ class Variant:
                 derived[f"{n}_{s}"] = prog.assign(f"{n}_{s}", e.subs(hill))
             q_opt = self.geometry.coordinate_from_flexion(
                 prog, f"q_opt_{s}", p[f"flexion_opt_{s}"], derived)
-            at_opt = self.geometry.build(q_opt, derived)
+            at_opt = self.geometry.build(q_opt, derived, prog.namer(f"opt_{s}"))
             if s == "e":
                 path = at_opt["le"]
             else:
@@ -285,7 +285,8 @@ class Variant:
         return prog
 
 
-KINEMATICS = ["flexion", "icr_x", "icr_y", "tendon_moment_arm", "flexor_moment_arm",
+KINEMATICS = ["flexion", "icr_x", "icr_y", "icr_tibia_x", "icr_tibia_y",
+              "tendon_moment_arm", "flexor_moment_arm",
               "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm"]
 
 

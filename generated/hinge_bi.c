@@ -107,7 +107,7 @@ static const casadi_int casadi_s2[3] = {6, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {33, 1, 1};
 static const casadi_int casadi_s5[3] = {1, 1, 1};
-static const casadi_int casadi_s6[3] = {8, 1, 1};
+static const casadi_int casadi_s6[3] = {10, 1, 1};
 
 /* hinge_bi_prepare:(params[28])->(out[43]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1578,7 +1578,7 @@ CASADI_SYMBOL_EXPORT int hinge_bi_sample_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* hinge_bi_kinematics:(sample,params[28],derived[29])->(out[8]) */
+/* hinge_bi_kinematics:(sample,params[28],derived[29])->(out[10]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
@@ -1702,8 +1702,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=0.;
   if (res[0]!=0) res[0][1]=a00;
   if (res[0]!=0) res[0][2]=a00;
+  if (res[0]!=0) res[0][3]=a00;
+  if (res[0]!=0) res[0][4]=a00;
   a01=(a01*a09);
-  if (res[0]!=0) res[0][3]=a01;
+  if (res[0]!=0) res[0][5]=a01;
   a09=arg[1]? arg[1][7] : 0;
   a00=arg[1]? arg[1][8] : 0;
   a12=(a09*a00);
@@ -1722,7 +1724,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=sqrt(a09);
   a12=(a12/a09);
   a12=(a12*a04);
-  if (res[0]!=0) res[0][4]=a12;
+  if (res[0]!=0) res[0][6]=a12;
   a12=(a06*a07);
   a09=(a07*a04);
   a09=casadi_sq(a09);
@@ -1733,9 +1735,9 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=sqrt(a09);
   a12=(a12/a09);
   a12=(a12*a04);
-  if (res[0]!=0) res[0][5]=a12;
-  if (res[0]!=0) res[0][6]=a13;
-  if (res[0]!=0) res[0][7]=a01;
+  if (res[0]!=0) res[0][7]=a12;
+  if (res[0]!=0) res[0][8]=a13;
+  if (res[0]!=0) res[0][9]=a01;
   return 0;
 }
 

@@ -140,7 +140,8 @@ class Model:
 
     def kinematics(self, X) -> dict[str, np.ndarray]:
         """Knee kinematics at leg extensions X (femur frame, SI): ``flexion``, ``icr_x``,
-        ``icr_y`` (instantaneous centre of rotation; the hinge's is its centre), moment arms
+        ``icr_y`` (instantaneous centre of rotation; the hinge's is its centre; ``icr_tibia_x``,
+        ``icr_tibia_y`` the same point in the tibia frame), moment arms
         about it of the patellar tendon, the flexor and the ground reaction force
         (``tendon_moment_arm``, ``flexor_moment_arm``, ``grf_moment_arm``), the patella force
         ratio Fpt/Fq (1 for the hinge) and ``effective_extensor_moment_arm`` = ratio x
@@ -202,15 +203,16 @@ class Model:
 
     def _check_range(self, X: np.ndarray) -> None:
         lo, hi = self._range
-        closed_low = self.knee == "mcr"   # MCR: X(flexion_max) is part of the range
-        bad = ~(((X >= lo) if closed_low else (X > lo)) & (X < hi))
+        if self.knee == "mcr":  # closed: X(flexion_max) .. X(flexion_min)
+            bad = ~((X >= lo) & (X <= hi))
+            where = (f"[{lo:.6g}, {hi:.6g}] m (flexion between flexion_min and flexion_max)")
+        else:                   # open: neither folded nor straight (Ge -> inf)
+            bad = ~((X > lo) & (X < hi))
+            where = f"({lo:g}, {hi:g}) m (the knee must not be fully straight, lo + lu = {hi:g} m)"
         if bad.any():
             i = int(np.argmax(bad))
-            left = "[" if closed_low else "("
             raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
-                             f"{left}{lo:g}, {hi:g}) m (the knee must not be fully straight, "
-                             f"lo + lu = {hi:g} m" + (", nor flexed beyond flexion_max)"
-                                                      if closed_low else ")"))
+                             + where)
 
     def _check_output(self, fields: dict, X: np.ndarray, nan_count: int) -> None:
         resid = np.abs(fields["newton_residual"])

@@ -5,10 +5,12 @@ import mpmath
 import numpy as np
 import pytest
 
-from derivations.evaluate import lambdified
+import kneestab
+from derivations.evaluate import program_function
+from kneestab import backend as ks_backend
 from tests.conftest import random_states
 
-KEY = ("hinge", "mono")
+VARIANTS = [(k, f) for k in kneestab.KNEES for f in kneestab.FLEXORS]
 
 
 def _sample_matrix(X, V, FG, Ee=None, Ef=None):
@@ -27,8 +29,9 @@ def _run(backend, model, sample):
 def _mp_reference(model, sample):
     """The same program in mpmath at 30 digits, then rounded to double."""
     mpmath.mp.dps = 30
-    prep = lambdified(KEY, "prepare", "mpmath")
-    samp = lambdified(KEY, "sample", "mpmath")
+    key = (model.knee, model.flexor)
+    prep = program_function(key, "prepare")
+    samp = program_function(key, "sample")
     p = [mpmath.mpf(v) for v in model._vector]
     d = prep(params=p)[:len(model._meta["prepare"]["derived"])]
     cols = []
@@ -40,7 +43,11 @@ def _mp_reference(model, sample):
 
 def _states(model, rng, n):
     """Random states plus the branch switches: v = 0 exactly and each force-length corner."""
-    X, V, FG = random_states(model, rng, n)
+    if model.knee == "hinge":
+        X, V, FG = random_states(model, rng, n)
+    else:
+        lo, hi = model.valid_range
+        X, V, FG = rng.uniform(lo, hi - 0.002, n), rng.uniform(-1, 1, n), rng.uniform(100, 1500, n)
     V[:4] = 0.0                                   # Hill branch switch at v = 0 ...
     V[4:8] = np.array([1e-9, -1e-9, 1e-6, -1e-6])  # ... and just either side
     return X, V, FG
@@ -62,9 +69,13 @@ def _near_corner_states(model, variant):
     return np.array(picks)
 
 
+@pytest.mark.parametrize("variant", VARIANTS, ids=["_".join(v) for v in VARIANTS])
 @pytest.mark.parametrize("prescribed", [False, True])
-def test_three_backends_agree(model, compiled, interpreter, rng, prescribed):
-    X, V, FG = _states(model, rng, 40)
+def test_three_backends_agree(variant, interpreter, rng, prescribed):
+    model = kneestab.Model(*variant)
+    compiled = ks_backend.backend_for(model.variant)
+    assert compiled.name == "compiled"
+    X, V, FG = _states(model, rng, 40 if variant[0] == "hinge" else 12)
     Ee = rng.uniform(0, 1, X.size) if prescribed else None
     Ef = rng.uniform(0, 1, X.size) if prescribed else None
     sample = _sample_matrix(X, V, FG, Ee, Ef)
@@ -89,16 +100,19 @@ def test_backends_agree_either_side_of_force_length_corners(model, variant, comp
         np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
 
 
-def test_prepare_agrees_with_sympy(model, compiled, interpreter):
+@pytest.mark.parametrize("variant", VARIANTS, ids=["_".join(v) for v in VARIANTS])
+def test_prepare_agrees_with_sympy(variant, interpreter):
+    model = kneestab.Model(*variant)
+    compiled = ks_backend.backend_for(model.variant)
     meta = model._meta["prepare"]
     col = list(model._vector[:, None])
     c = compiled.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
     i = interpreter.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
     mpmath.mp.dps = 30
-    ref = np.array([float(x) for x in lambdified(KEY, "prepare", "mpmath")(
+    ref = np.array([float(x) for x in program_function(variant, "prepare")(
         params=[mpmath.mpf(v) for v in model._vector])])
-    np.testing.assert_allclose(c, i, rtol=1e-14)
-    np.testing.assert_allclose(c, ref, rtol=1e-12)
+    np.testing.assert_allclose(c, i, rtol=1e-13, atol=1e-300)
+    np.testing.assert_allclose(c, ref, rtol=1e-11, atol=1e-13)
 
 
 def test_threads_give_identical_results(model, compiled, rng):

@@ -166,6 +166,7 @@ class Geometry:
         alpha = knee_angle(q)
         return {
             "icr_x": sp.Integer(0), "icr_y": sp.Integer(0),
+            "icr_tibia_x": sp.Integer(0), "icr_tibia_y": sp.Integer(0),
             "tendon_moment_arm": r * sp.sin(q),
             "flexor_moment_arm": kof * kuf * sp.sin(alpha) / pts["lf"],
             "grf_moment_arm": lo * lu * sp.sin(alpha) / pts["X"],

@@ -16,8 +16,8 @@ at full extension. Hip at (0, lo) in the femur frame, ankle at (0, -lu) in the t
 
 The knee coordinate is theta itself. X(theta) has no closed-form inverse: Newton in the
 hinge-equivalent flexion psi(X) = 2 asin(sqrt(((lo+lu)^2 - X^2)/(4 lo lu))), which stays well
-conditioned at full extension where dX/dtheta -> 0, started from a piecewise-linear table of
-psi(theta) computed once per parameter set.
+conditioned near full extension where dX/dtheta -> 0, started from a piecewise-linear table of
+psi(theta) computed once per parameter set. The valid range is flexion_min..flexion_max.
 """
 from __future__ import annotations
 
@@ -56,6 +56,10 @@ PARAMETERS = [
          internal=False),
     *_xy("flexor_origin", -0.030, 0.430, "flexor femoral origin (femur frame)", internal=False),
     *_xy("flexor_insertion", -0.035, -0.020, "flexor tibial insertion (tibia frame)"),
+    Parameter("flexion_min", math.radians(1.0), "rad",
+              "start of the valid flexion range: at full extension the ICR lies on the "
+              "hip-ankle line, G_e grows without bound and X(theta) is flat", ASSUMED,
+              r"\theta_{\min}", domain="nonnegative"),
     Parameter("flexion_max", math.radians(100.0), "rad",
               "end of the valid flexion range (the point patella fails beyond ~100 deg)",
               ASSUMED, r"\theta_{\max}"),
@@ -104,9 +108,9 @@ def _circle_intersection(c1, r1, c2, r2, sign, let, name):
     return sp.Matrix([let(f"{name}_x", p[0]), let(f"{name}_y", p[1])]), h2
 
 
-def _named(prog: Program, prefix: str):
-    """``let`` that assigns program symbols (small expressions) under a prefix."""
-    return lambda name, expr: prog.assign(f"{prefix}_{name}", expr)
+def _node(k: int, count: int):
+    """k-th of ``count`` equally spaced flexion angles over flexion_min..flexion_max."""
+    return P["flexion_min"] + (P["flexion_max"] - P["flexion_min"]) * sp.Rational(k, count - 1)
 
 
 def branch_sign():
@@ -149,7 +153,7 @@ def build(theta, branch, let=_identity):
         "X": let("X_q", sp.sqrt(X2)),
         "le": let("le_q", sp.sqrt(quad.dot(quad)) + P["patellar_tendon_length"]),
         "lf": let("lf_q", sp.sqrt(flex.dot(flex))),
-        "fourbar_h2": fourbar_h2, "patella_h2": patella_h2,
+        "fourbar_h2": fourbar_h2, "patella_h2": patella_h2, "rotation": R, "shift": shift,
     }
 
 
@@ -187,18 +191,16 @@ class Geometry:
     def prepare(self, prog: Program):
         branch = prog.assign("fourbar_branch", branch_sign())
         derived = {"fourbar_branch": branch}
-        theta_max = P["flexion_max"]
         for k in range(GUESS_NODES):
-            X2 = build(theta_max * k / (GUESS_NODES - 1), branch, _named(prog, f"guess{k}"))["X2"]
+            X2 = build(_node(k, GUESS_NODES), branch, prog.namer(f"guess{k}"))["X2"]
             derived[f"psi_node_{k}"] = prog.assign(f"psi_node_{k}", equivalent_flexion(X2))
         self._branch = branch
         return derived
 
     def extension_range(self, prog: Program):
-        """X(flexion_max) <= X < lo + lu (at full extension the ICR is on the hip-ankle line
-        and G_e grows without bound)."""
-        end = build(P["flexion_max"], self._branch, _named(prog, "range"))
-        return end["X"], lo + lu
+        """Closed interval X(flexion_max) <= X <= X(flexion_min)."""
+        return (build(P["flexion_max"], self._branch, prog.namer("range_lo"))["X"],
+                build(P["flexion_min"], self._branch, prog.namer("range_hi"))["X"])
 
     def coordinate_from_flexion(self, prog: Program, name: str, flexion, derived):
         return prog.assign(name, flexion)
@@ -207,10 +209,10 @@ class Geometry:
         """theta from X: Newton on psi(X(theta)) = psi(X), started on the table."""
         psi = prog.assign("psi_measured", equivalent_flexion(X**2))
         nodes = [derived[f"psi_node_{k}"] for k in range(GUESS_NODES)]
-        step = P["flexion_max"] / (GUESS_NODES - 1)
+        step = (P["flexion_max"] - P["flexion_min"]) / (GUESS_NODES - 1)
         guess = sp.Integer(0)
         for k in reversed(range(GUESS_NODES - 1)):  # piecewise linear in psi
-            segment = step * (k + (psi - nodes[k]) / (nodes[k + 1] - nodes[k]))
+            segment = P["flexion_min"] + step * (k + (psi - nodes[k]) / (nodes[k + 1] - nodes[k]))
             guess = segment if k == GUESS_NODES - 2 else Select(psi < nodes[k + 1], segment,
                                                                  guess)
         branch = derived["fourbar_branch"]
@@ -224,26 +226,33 @@ class Geometry:
         return build(q, derived["fourbar_branch"], let)
 
     def constraints(self, prog: Program):
-        """Validity over [0, flexion_max], checked at CHECK_NODES angles."""
-        branch = self._branch
-        theta_max = P["flexion_max"]
-        nodes = [build(theta_max * k / (CHECK_NODES - 1), branch, _named(prog, f"check{k}"))
+        """Validity over flexion_min..flexion_max, checked at CHECK_NODES angles."""
+        nodes = [build(_node(k, CHECK_NODES), self._branch, prog.namer(f"check{k}"))
                  for k in range(CHECK_NODES)]
         crossing = []
-        for pts in nodes:
+        for k, pts in enumerate(nodes):
             _, s, u = icr(pts)
+            s, u = prog.assign(f"check{k}_s", s), prog.assign(f"check{k}_u", u)
             crossing += [s, 1 - s, u, 1 - u]
         falling = [nodes[k]["X2"] - nodes[k + 1]["X2"] for k in range(CHECK_NODES - 1)]
+
+        def smallest(name, items):  # pairwise, as program steps: a 164-argument Min is slow
+            while len(items) > 1:
+                items = [prog.assign(f"{name}{len(items)}_{i}", sp.Min(*items[i:i + 2]))
+                         for i in range(0, len(items), 2)]
+            return items[0]
+
         return [
-            (sp.pi - theta_max, "flexion_max < pi", True),
-            (sp.Min(*[p["fourbar_h2"] for p in nodes], evaluate=False),
-             "the four-bar closes over 0..flexion_max (ligaments long enough to connect)", True),
-            (sp.Min(*crossing, evaluate=False),
-             "the cruciate ligaments stay crossed over 0..flexion_max", True),
-            (sp.Min(*[p["patella_h2"] for p in nodes], evaluate=False),
-             "the patella circle and the patellar tendon meet over 0..flexion_max", True),
-            (sp.Min(*falling, evaluate=False),
-             "X decreases monotonically with flexion over 0..flexion_max", True),
+            (sp.pi - P["flexion_max"], "flexion_max < pi", True),
+            (P["flexion_max"] - P["flexion_min"], "flexion_min < flexion_max", True),
+            (smallest("min_fourbar", [p["fourbar_h2"] for p in nodes]),
+             "the four-bar closes over the flexion range (ligaments long enough to connect)", True),
+            (smallest("min_crossing", crossing),
+             "the cruciate ligaments stay crossed over the flexion range", True),
+            (smallest("min_patella", [p["patella_h2"] for p in nodes]),
+             "the patella circle and the patellar tendon meet over the flexion range", True),
+            (smallest("min_falling", falling),
+             "X decreases monotonically with flexion over the flexion range", True),
         ]
 
     def kinematics(self, q, derived, let=_identity):
@@ -260,8 +269,10 @@ class Geometry:
 
         # force balance at the patella: Fq u_q + Fpt u_t + N n = 0 (unit vectors); cross with n
         ratio = -(cross(u_q, n) / sp.sqrt(u_q.dot(u_q))) / (cross(u_t, n) / sp.sqrt(u_t.dot(u_t)))
+        on_tibia = pts["rotation"].T * (centre - pts["shift"])
         return {
             "icr_x": centre[0], "icr_y": centre[1],
+            "icr_tibia_x": on_tibia[0], "icr_tibia_y": on_tibia[1],
             "tendon_moment_arm": _line_distance(centre, patella, tub),
             "flexor_moment_arm": _line_distance(centre, _vec("flexor_origin"),
                                                 pts["flexor_insertion"]),
