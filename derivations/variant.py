@@ -237,6 +237,10 @@ class Variant:
         to_values = {**out, "V": Vs}
         S = prog.assign("S", self._concrete(A.S, to_values).subs(V, Vs))
         B = prog.assign("B", self._concrete(A.B, to_values).subs(V, Vs))
+        # which property contributes what to S and B (research questions b-d)
+        for name, total in (("S", A.S), ("B", A.B)):
+            for part, expr in split_terms(total).items():
+                prog.assign(f"{name}_{part}", self._concrete(expr, to_values).subs(V, Vs))
         fme = prog.assign("fme", self._concrete(A.fme, to_values).subs(V, Vs))
         fmf = prog.assign("fmf", self._concrete(A.fmf, to_values).subs(V, Vs))
         Ge, Gf = out["Ge"], out["Gf"]
@@ -277,7 +281,8 @@ class Variant:
 
         names = ["knee_coordinate", "knee_angle", "flexion", "newton_residual",
                  "Ge", "Gf", "dGe_dX", "dGf_dX", "lme", "lmf", "vme", "vmf",
-                 "fle", "flf", "fHe", "fHf", "fme", "fmf", "S", "B", "case",
+                 "fle", "flf", "fHe", "fHf", "fme", "fmf", "S", "B",
+                 *[f"{n}_{t}" for n in ("S", "B") for t in TERMS], "case",
                  "Ee", "Ef", "a1", "a2", "solvable", "eig1_re", "eig1_im", "eig2_re", "eig2_im",
                  "feasible", "stable", "FG_model"]
         defined = {str(s.symbol): s.symbol for s in prog.steps}
@@ -288,6 +293,24 @@ class Variant:
 KINEMATICS = ["flexion", "icr_x", "icr_y", "icr_tibia_x", "icr_tibia_y",
               "tendon_moment_arm", "flexor_moment_arm",
               "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm"]
+
+
+TERMS = ("geometry", "force_length", "force_velocity")
+
+
+def split_terms(derivative) -> dict:
+    """S or B split by the chain rule into its geometry term (dG/dX fl fH), force-length term
+    (G fl' dl/dX fH) and force-velocity term (G fl fH' dv/dX)."""
+    parts = {t: sp.Integer(0) for t in TERMS}
+    for term in sp.Add.make_args(sp.expand(derivative)):
+        if term.has(HillForceVelocitySlope):
+            parts["force_velocity"] += term
+        elif term.has(ForceLengthSlope):
+            parts["force_length"] += term
+        else:
+            parts["geometry"] += term
+    assert sp.expand(sum(parts.values()) - derivative) == 0
+    return parts
 
 
 def table1_case(S, B):

@@ -26,6 +26,9 @@ FIELDS = {
     "fmf": ("N", "maximal flexor force fl*fH (Eq. 9)"),
     "S": ("N/m", "d(Ge*fme)/dX"),
     "B": ("N/m", "d(Gf*fmf)/dX"),
+    **{f"{n}_{t}": ("N/m", f"{t.replace('_', '-')} term of {n}: {n} = geometry + "
+                             "force_length + force_velocity")
+       for n in ("S", "B") for t in ("geometry", "force_length", "force_velocity")},
     "case": ("", "Table 1 case 1..4"),
     "Ee": ("1", "extensor activation used"),
     "Ef": ("1", "flexor activation used"),
