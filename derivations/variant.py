@@ -292,7 +292,9 @@ class Variant:
 
 KINEMATICS = ["flexion", "icr_x", "icr_y", "icr_tibia_x", "icr_tibia_y",
               "tendon_moment_arm", "flexor_moment_arm",
-              "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm"]
+              "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm",
+              *[f"{p}_{c}" for p in ("acl_tibia_pos", "pcl_tibia_pos", "patella", "tuberosity",
+                                     "ankle") for c in "xy"]]
 
 
 TERMS = ("geometry", "force_length", "force_velocity")

@@ -107,7 +107,7 @@ static const casadi_int casadi_s2[3] = {6, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {39, 1, 1};
 static const casadi_int casadi_s5[3] = {1, 1, 1};
-static const casadi_int casadi_s6[3] = {10, 1, 1};
+static const casadi_int casadi_s6[3] = {20, 1, 1};
 
 /* hinge_bi_prepare:(params[28])->(out[43]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1589,10 +1589,10 @@ CASADI_SYMBOL_EXPORT int hinge_bi_sample_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* hinge_bi_kinematics:(sample,params[28],derived[29])->(out[10]) */
+/* hinge_bi_kinematics:(sample,params[28],derived[29])->(out[20]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16;
+  casadi_real a12, a13, a14, a15, a16, a17;
   a00=3.1415926535897931e+00;
   a01=arg[1]? arg[1][6] : 0;
   a02=arg[1]? arg[1][4] : 0;
@@ -1639,8 +1639,8 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=cos(a04);
   a15=(a15*a16);
   a15=(a12+a15);
-  a10=casadi_sq(a10);
-  a14=(a14/a10);
+  a17=casadi_sq(a10);
+  a14=(a14/a17);
   a08=(a14*a08);
   a08=(a13-a08);
   a08=sqrt(a08);
@@ -1715,40 +1715,60 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][2]=a00;
   if (res[0]!=0) res[0][3]=a00;
   if (res[0]!=0) res[0][4]=a00;
-  a01=(a01*a09);
-  if (res[0]!=0) res[0][5]=a01;
-  a09=arg[1]? arg[1][7] : 0;
-  a00=arg[1]? arg[1][8] : 0;
-  a12=(a09*a00);
-  a04=(2.*a04);
-  a04=(a04+a03);
-  a04=(a04+a11);
-  a11=cos(a04);
-  a03=(a00*a11);
-  a09=(a09-a03);
-  a09=casadi_sq(a09);
-  a00=casadi_sq(a00);
-  a04=sin(a04);
-  a03=casadi_sq(a04);
-  a00=(a00*a03);
-  a09=(a09+a00);
-  a09=sqrt(a09);
-  a12=(a12/a09);
-  a12=(a12*a04);
-  if (res[0]!=0) res[0][6]=a12;
-  a12=(a06*a07);
-  a09=(a07*a04);
-  a09=casadi_sq(a09);
+  a09=(a01*a09);
+  if (res[0]!=0) res[0][5]=a09;
+  a12=arg[1]? arg[1][7] : 0;
+  a14=arg[1]? arg[1][8] : 0;
+  a08=(a12*a14);
+  a05=(2.*a04);
+  a05=(a05+a03);
+  a05=(a05+a11);
+  a11=cos(a05);
+  a02=(a14*a11);
+  a12=(a12-a02);
+  a12=casadi_sq(a12);
+  a14=casadi_sq(a14);
+  a05=sin(a05);
+  a02=casadi_sq(a05);
+  a14=(a14*a02);
+  a12=(a12+a14);
+  a12=sqrt(a12);
+  a08=(a08/a12);
+  a08=(a08*a05);
+  if (res[0]!=0) res[0][6]=a08;
+  a08=(a06*a07);
+  a12=(a07*a05);
+  a14=casadi_sq(a12);
   a07=(a07*a11);
   a06=(a06-a07);
   a06=casadi_sq(a06);
-  a09=(a09+a06);
-  a09=sqrt(a09);
-  a12=(a12/a09);
-  a12=(a12*a04);
-  if (res[0]!=0) res[0][7]=a12;
+  a14=(a14+a06);
+  a14=sqrt(a14);
+  a08=(a08/a14);
+  a08=(a08*a05);
+  if (res[0]!=0) res[0][7]=a08;
   if (res[0]!=0) res[0][8]=a13;
-  if (res[0]!=0) res[0][9]=a01;
+  if (res[0]!=0) res[0][9]=a09;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  a04=(a04+a03);
+  a03=sin(a04);
+  a03=(a01*a03);
+  if (res[0]!=0) res[0][14]=a03;
+  a04=cos(a04);
+  a01=(a01*a04);
+  a01=(-a01);
+  if (res[0]!=0) res[0][15]=a01;
+  a05=(a10*a05);
+  a05=(-a05);
+  if (res[0]!=0) res[0][16]=a05;
+  a10=(a10*a11);
+  if (res[0]!=0) res[0][17]=a10;
+  a12=(-a12);
+  if (res[0]!=0) res[0][18]=a12;
+  if (res[0]!=0) res[0][19]=a07;
   return 0;
 }
 

@@ -1,4 +1,4 @@
-"""Command line: ``kneestab build | params | demo`` (also ``python -m kneestab``)."""
+"""Command line: ``kneestab build | params | demo | compare`` (also ``python -m kneestab``)."""
 from __future__ import annotations
 
 import argparse
@@ -67,6 +67,34 @@ def _params(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    import numpy as np
+
+    from .compare import compare, write_report
+    from .errors import InputError
+
+    if args.trajectory:
+        try:
+            data = np.genfromtxt(args.trajectory, delimiter=",", names=True)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read trajectory {args.trajectory}: {exc}") from None
+        missing = [c for c in ("t", "X", "V", "FG") if data.dtype.names is None
+                   or c not in data.dtype.names]
+        if missing:
+            raise InputError(f"trajectory {args.trajectory} lacks the column(s) "
+                             f"{', '.join(missing)} (header line: t,X,V,FG; SI units)")
+        comparison = compare(data["t"], data["X"], data["V"], data["FG"])
+    else:
+        comparison = compare(samples=args.samples)
+    paths = write_report(comparison, args.out)
+    print(comparison.headline()["statement"])
+    for v in comparison.variants:
+        print(f"  {v.label:9s} stable and feasible {v.ok.mean():6.1%} of the cycle, "
+              f"max Re(lambda) {np.nanmax(v.result.eig[:, 0].real):.3g} 1/s")
+    print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -76,6 +104,12 @@ def main(argv=None) -> int:
     params.add_argument("--knee", default="hinge")
     params.add_argument("--flexor", default="mono")
     params.set_defaults(func=_params)
+    cmp = sub.add_parser("compare", help="the four variants of the paper and why they fail")
+    cmp.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
+    cmp.add_argument("--samples", type=int, default=600,
+                     help="samples over one default knee bend (without --trajectory)")
+    cmp.add_argument("--trajectory", help="CSV with a header line t,X,V,FG (SI units)")
+    cmp.set_defaults(func=_compare)
     demo = sub.add_parser("demo", help="default knee bend with the hinge model")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.add_argument("--samples", type=int, default=600, help="samples over one cycle")

@@ -11,6 +11,10 @@ def _pyplot():
     return plt
 
 
+def close(fig):
+    _pyplot().close(fig)
+
+
 def _shade(ax, x, mask, **kw):
     """Shade the spans where ``mask`` holds."""
     if not mask.any():
@@ -70,4 +74,104 @@ def trajectory_figure(res, title: str | None = None):
     m = res.model
     fig.suptitle(title or f"kneestab: knee={m.knee}, flexor={m.flexor}, m={m.params['m']:g} kg, "
                  f"stiffness margin {m.params['stiffness_margin']:g} N/m")
+    return fig
+
+
+def eigenvalue_figure(comparison):
+    """Re and Im of both eigenvalues over the cycle for the four variants (paper Fig. 6)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(comparison.variants), 1, figsize=(9, 2.3 * len(comparison.variants)),
+                             sharex=True, constrained_layout=True)
+    for ax, v in zip(np.atleast_1d(axes), comparison.variants):
+        r = v.result
+        ax.plot(r.t, r.eig[:, 0].real, label=r"Re $\lambda_1$")
+        ax.plot(r.t, r.eig[:, 1].real, label=r"Re $\lambda_2$", alpha=0.7)
+        ax.plot(r.t, np.abs(r.eig[:, 0].imag), "k--", lw=0.8, label=r"|Im $\lambda$|")
+        ax.axhline(0, color="k", lw=0.6)
+        _shade(ax, r.t, ~v.ok, color="tab:red", alpha=0.12, lw=0)
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.set_ylabel(r"$\lambda$ (1/s)")
+        ax.set_title(f"{v.label}: stable and feasible {v.ok.mean():.0%} of the cycle "
+                     "(red: not)", fontsize=10)
+    np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8, ncol=3)
+    np.atleast_1d(axes)[-1].set_xlabel("t (s)")
+    fig.suptitle("Eigenvalues of the linearised knee bend, minimal activations (cf. paper Fig. 6)")
+    return fig
+
+
+def activation_figure(comparison):
+    """Minimal activations Ee, Ef of the four variants over the cycle."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True,
+                             constrained_layout=True)
+    for ax, v in zip(axes.ravel(), comparison.variants):
+        r = v.result
+        ax.plot(r.t, r.Ee, label="$E_e$")
+        ax.plot(r.t, r.Ef, label="$E_f$")
+        ax.axhline(1, color="k", lw=0.6, ls=":")
+        _shade(ax, r.t, ~r.feasible, color="tab:red", alpha=0.12, lw=0)
+        ax.set_title(v.label)
+        ax.set_ylabel("activation (1)")
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=8)
+    fig.suptitle("Minimal stabilising activations (Eq. 15-16); red: infeasible")
+    return fig
+
+
+def geometric_functions_figure(models):
+    """Ge and Gf against X for each knee (paper Figs. 1-2)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(models), figsize=(5.5 * len(models), 4),
+                             constrained_layout=True)
+    for ax, model in zip(np.atleast_1d(axes), models):
+        lo, hi = model.valid_range
+        X = np.linspace(lo + 1e-3 * (hi - lo), hi - 0.01 * (hi - lo), 400)
+        r = model.evaluate(X, np.zeros_like(X), np.full_like(X, 700.0))
+        ax.plot(X, r.Ge, label="$G_e$ (extensor)")
+        ax.plot(X, r.Gf, "-.", label="$G_f$ (monoarticular flexor)")
+        ax.set_yscale("log")
+        ax.set_xlabel("leg extension X (m)")
+        ax.set_ylabel("geometric function (1)")
+        ax.set_title({"hinge": "hinge joint with patella", "mcr": "moving centre of rotation"}
+                     [model.knee] + f" (lo = {model.params['lo']:g} m, lu = {model.params['lu']:g} m)",
+                     fontsize=10)
+        ax.legend()
+    return fig
+
+
+def fourbar_figure(model, flexion_degrees=(1, 20, 40, 60, 80, 100)):
+    """The knee drawn at several flexion angles (femur frame) with the path of the ICR."""
+    plt = _pyplot()
+    lo, hi = model.valid_range
+    X = np.linspace(lo, hi, 300)
+    path = model.kinematics(X)
+    flex = np.degrees(path["flexion"])
+    fig, ax = plt.subplots(figsize=(7, 7), constrained_layout=True)
+    p = model.params
+    Af = np.array([p["acl_femur_x"], p["acl_femur_y"]])
+    Pf = np.array([p["pcl_femur_x"], p["pcl_femur_y"]])
+    colours = plt.cm.viridis(np.linspace(0, 1, len(flexion_degrees)))
+    for deg, colour in zip(flexion_degrees, colours):
+        i = int(np.argmin(np.abs(flex - deg)))
+        k = {name: values[i] for name, values in path.items()}
+        At = np.array([k["acl_tibia_pos_x"], k["acl_tibia_pos_y"]])
+        Pt = np.array([k["pcl_tibia_pos_x"], k["pcl_tibia_pos_y"]])
+        ax.plot(*np.c_[Af, At], color=colour, lw=2)           # ACL
+        ax.plot(*np.c_[Pf, Pt], color=colour, lw=2, ls="--")  # PCL
+        ax.plot(*np.c_[At, Pt], color=colour, lw=1)           # tibial plateau link
+        ax.plot(k["patella_x"], k["patella_y"], "o", color=colour)
+        ax.plot([k["patella_x"], k["tuberosity_x"]], [k["patella_y"], k["tuberosity_y"]],
+                color=colour, lw=0.8, ls=":")
+        ax.plot(k["icr_x"], k["icr_y"], "x", color=colour, ms=8,
+                label=f"{flex[i]:.0f} deg flexion")
+    ax.plot(path["icr_x"], path["icr_y"], "k-", lw=0.8, label="ICR path (femur frame)")
+    ax.plot(*np.c_[Af, Pf], "k-", lw=2)
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(p["trochlea_x"] + p["trochlea_radius"] * np.cos(t),
+            p["trochlea_y"] + p["trochlea_radius"] * np.sin(t), color="0.7", lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, anterior (m)")
+    ax.set_ylabel("y, proximal (m)")
+    ax.set_title("Menschik four-bar: ACL (solid), PCL (dashed), patella (dot), ICR (x)")
+    ax.legend(fontsize=8, loc="lower left")
     return fig

@@ -164,7 +164,10 @@ class Geometry:
         """Moment arms about the knee centre K (the fixed centre of rotation)."""
         pts = build(q, let)
         alpha = knee_angle(q)
-        return {
+        drawn = {f"{name}_{c}": pts[key][i] for name, key in (
+            ("acl_tibia_pos", "knee"), ("pcl_tibia_pos", "knee"), ("patella", "patella"),
+            ("tuberosity", "tendon_insertion"), ("ankle", "ankle")) for i, c in enumerate("xy")}
+        return {**drawn,
             "icr_x": sp.Integer(0), "icr_y": sp.Integer(0),
             "icr_tibia_x": sp.Integer(0), "icr_tibia_y": sp.Integer(0),
             "tendon_moment_arm": r * sp.sin(q),

@@ -270,7 +270,11 @@ class Geometry:
         # force balance at the patella: Fq u_q + Fpt u_t + N n = 0 (unit vectors); cross with n
         ratio = -(cross(u_q, n) / sp.sqrt(u_q.dot(u_q))) / (cross(u_t, n) / sp.sqrt(u_t.dot(u_t)))
         on_tibia = pts["rotation"].T * (centre - pts["shift"])
-        return {
+        drawn = {f"{name}_{c}": pts[key][i] for name, key in (
+            ("acl_tibia_pos", "acl_tibia"), ("pcl_tibia_pos", "pcl_tibia"),
+            ("patella", "patella"), ("tuberosity", "tuberosity"), ("ankle", "ankle"))
+            for i, c in enumerate("xy")}
+        return {**drawn,
             "icr_x": centre[0], "icr_y": centre[1],
             "icr_tibia_x": on_tibia[0], "icr_tibia_y": on_tibia[1],
             "tendon_moment_arm": _line_distance(centre, patella, tub),

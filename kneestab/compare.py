@@ -1,0 +1,324 @@
+"""The paper's four-variant comparison and its research questions (Wagner & Blickhan 2003).
+
+Knee = hinge (HJ) or moving centre of rotation (MCR); flexor = monoarticular or biarticular.
+The paper reports that only MCR + biarticular has negative eigenvalues over the whole cycle.
+``compare`` evaluates all four on one trajectory, says whether that headline holds with the
+parameters in use, and if not which term of S/B breaks it where; it also answers (a) the
+influence of co-activation. ``write_report`` writes JSON, Markdown and figures.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, ParameterError
+from .model import Model
+from .trajectories import knee_bend
+
+PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
+LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
+          ("mcr", "bi"): "MCR bi", ("hinge", "bi_geometric"): "HJ bi (geometric path)",
+          ("mcr", "bi_geometric"): "MCR bi (geometric path)"}
+TERMS = ("geometry", "force_length", "force_velocity")
+REASONS = {
+    "flexor_destabilises": "B <= 0 while S > 0 (Table 1 case 3): no flexor activation can "
+                           "stabilise",
+    "coactivation_cannot_help": "stabilising co-activation would cost more ground force than "
+                                "the extensor can add (Ge fme - Gf fmf S/B <= 0)",
+    "activation_above_one": "the stabilising activations exceed full activation",
+    "extensor_alone_unstable": "S > 0 with B <= 0 or no co-activation in force (case 4)",
+    "other": "other",
+}
+
+
+@dataclass
+class VariantComparison:
+    knee: str
+    flexor: str
+    model: Model
+    result: object
+    coactivation: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        return LABELS[(self.knee, self.flexor)]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.result.stable & self.result.feasible
+
+    @property
+    def whole_cycle(self) -> bool:
+        return bool(self.ok.all())
+
+    def positive_intervals(self) -> list[tuple[float, float]]:
+        """Spans of the time axis where max Re(lambda) > 0."""
+        return _spans(self.result.t, self.result.eig[:, 0].real > 0)
+
+    def diagnosis(self) -> dict:
+        """Why the samples that are not stable-and-feasible fail, and which term of S makes
+        S positive there (geometry, force-length or force-velocity)."""
+        r = self.result
+        bad = ~self.ok
+        reason = np.full(len(r), "", dtype=object)
+        reason[bad & (r.case == 3)] = "flexor_destabilises"
+        need = bad & (reason == "") & (r.B > 0) & (r.S > 0) & (r.Ef == 0) & ~r.stable
+        reason[need] = "coactivation_cannot_help"
+        high = bad & (reason == "") & ((r.Ee > 1) | (r.Ef > 1))
+        reason[high] = "activation_above_one"
+        reason[bad & (reason == "") & (r.case == 4)] = "extensor_alone_unstable"
+        reason[bad & (reason == "")] = "other"
+        terms = np.stack([getattr(r, f"S_{t}") for t in TERMS])
+        dominant = np.array(TERMS)[np.argmax(terms, axis=0)]
+        out = {}
+        for key in REASONS:
+            mask = reason == key
+            if mask.any():
+                out[key] = {
+                    "fraction_of_cycle": float(mask.mean()),
+                    "explanation": REASONS[key],
+                    "dominant_positive_S_term": {t: float((dominant[mask] == t).mean())
+                                                 for t in TERMS},
+                    "mean_S_terms_N_per_m": {t: float(getattr(r, f"S_{t}")[mask].mean())
+                                             for t in TERMS},
+                    "mean_B_terms_N_per_m": {t: float(getattr(r, f"B_{t}")[mask].mean())
+                                             for t in TERMS},
+                }
+        return out
+
+    def summary(self) -> dict:
+        s = self.result.summary()
+        period = _period(self.result.t)
+        return {
+            "label": self.label, "knee": self.knee, "flexor": self.flexor,
+            "fraction_both_eigenvalues_negative": float((self.result.eig.real < 0).all(1).mean()),
+            "fraction_feasible": s["fraction_feasible"],
+            "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
+            "whole_cycle_stable_and_feasible": self.whole_cycle,
+            "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],
+            "Ee_range_feasible": _range(self.result.Ee[self.result.feasible]),
+            "Ef_range_feasible": _range(self.result.Ef[self.result.feasible]),
+            "fraction_activation_above_one": float(((self.result.Ee > 1)
+                                                    | (self.result.Ef > 1)).mean()),
+            "max_real_eigenvalue_per_s": s["max_real_eigenvalue"],
+            "positive_real_eigenvalue_spans_s": self.positive_intervals(),
+            "positive_real_eigenvalue_spans_phase": [
+                (a / period, b / period) for a, b in self.positive_intervals()],
+            "fraction_case": s["fraction_case"],
+            "why_not": self.diagnosis(),
+            "coactivation": self.coactivation,
+        }
+
+
+@dataclass
+class Comparison:
+    t: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    FG: np.ndarray
+    variants: list[VariantComparison]
+    checks: list[VariantComparison]  # the geometric biarticular path beside the approximation
+
+    def headline(self) -> dict:
+        whole = sorted(v.label for v in self.variants if v.whole_cycle)
+        reproduced = whole == ["MCR bi"]
+        if reproduced:
+            text = ("Reproduced: only MCR + biarticular flexor is stable with feasible "
+                    "activations over the whole cycle, as the paper reports.")
+        else:
+            best = max(self.variants, key=lambda v: v.ok.mean())
+            text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
+                    f"{', '.join(whole) if whole else 'none'} (the paper: only MCR bi). "
+                    f"The best is {best.label}, stable and feasible over "
+                    f"{best.ok.mean():.0%} of the cycle.")
+        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
+
+    def as_dict(self) -> dict:
+        return {
+            "trajectory": {"samples": int(self.X.size), "duration_s": float(_period(self.t)),
+                           "X_range_m": [float(self.X.min()), float(self.X.max())]},
+            "headline": self.headline(),
+            "variants": {f"{v.knee}_{v.flexor}": v.summary() for v in self.variants},
+            "biarticular_approximation_check": {
+                f"{v.knee}_{v.flexor}": {
+                    **v.summary(),
+                    "flexor_length_change_m": float(np.ptp(v.result.lmf)),
+                    "max_flexor_shortening_velocity_m_per_s": float(np.abs(v.result.vmf).max()),
+                } for v in self.checks},
+        }
+
+
+def _range(a):
+    a = a[np.isfinite(a)]
+    return (float(a.min()), float(a.max())) if a.size else (None, None)
+
+
+def _pct(x: float) -> str:
+    return f"{x:.1%}" if 0 < x < 0.01 else f"{x:.0%}"
+
+
+def _period(t):
+    return float(t[-1] - t[0] + (t[1] - t[0])) if t.size > 1 else 0.0
+
+
+def _spans(t, mask) -> list[tuple[float, float]]:
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
+    return [(float(t[a]), float(t[min(b, len(t)) - 1])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _models(params: dict | None, variants) -> dict:
+    params = dict(params or {})
+    models = {}
+    for knee, flexor in variants:
+        base = Model(knee, flexor)
+        mine = {k: v for k, v in params.items() if k in base.params}
+        models[(knee, flexor)] = base.with_params(**mine) if mine else base
+    unused = [k for k in params if not any(k in m.params for m in models.values())]
+    if unused:
+        raise ParameterError(f"parameters not used by any variant: {', '.join(unused)}")
+    return models
+
+
+def coactivation_study(model: Model, res, levels) -> dict:
+    """Research question (a): add co-activation c to the minimal flexor activation, with
+    the extensor re-solved from Eq. 1 so FG is still reproduced; fraction of the cycle stable
+    and feasible at each level."""
+    out = {}
+    for c in levels:
+        Ef = res.Ef + c
+        Ee = (res.FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+        r = model.evaluate(res.X, res.V, res.FG, Ee=Ee, Ef=Ef, t=res.t)
+        out[f"{c:g}"] = {"fraction_stable": float(r.stable.mean()),
+                         "fraction_stable_and_feasible": float((r.stable & r.feasible).mean()),
+                         "max_real_eigenvalue_per_s": float(np.nanmax(r.eig[:, 0].real))}
+    return out
+
+
+def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
+            coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600) -> Comparison:
+    """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
+
+    Without a trajectory the default knee bend is used (``samples`` over one cycle).
+    ``params`` overrides parameters wherever a variant has them (e.g. ``m``, ``fiso_e``).
+    """
+    models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
+                                               ("mcr", "bi_geometric")])
+    if X is None:
+        if V is not None or FG is not None:
+            raise InputError("give X, V and FG together (or none for the default knee bend)")
+        m = models[PAPER_VARIANTS[0]].params
+        t, X, V, FG = knee_bend(samples, m=m["m"], g=m["g"])
+    elif V is None or FG is None:
+        raise InputError("give X, V and FG together (or none for the default knee bend)")
+    X = np.asarray(X, dtype=float)
+    if t is None:
+        t = np.arange(X.size, dtype=float)
+
+    def run(key):
+        model = models[key]
+        return VariantComparison(*key, model, model.evaluate(X, V, FG, t=t))
+
+    variants = [run(key) for key in PAPER_VARIANTS]
+    for v in variants:
+        v.coactivation = coactivation_study(v.model, v.result, coactivation)
+    checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
+    first = variants[0].result
+    return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
+
+
+def _span(r) -> str:
+    return "none" if r[0] is None else f"{r[0]:.2f}-{r[1]:.2f}"
+
+
+def markdown(comparison: Comparison) -> str:
+    """The comparison as a Markdown report."""
+    d = comparison.as_dict()
+    h = d["headline"]
+    lines = ["# kneestab compare: four model variants", "",
+             f"Trajectory: {d['trajectory']['samples']} samples over "
+             f"{d['trajectory']['duration_s']:.3g} s, X from {d['trajectory']['X_range_m'][0]:.3f} "
+             f"to {d['trajectory']['X_range_m'][1]:.3f} m.", "",
+             f"**{h['statement']}**", "",
+             "| variant | both Re(λ) < 0 | feasible | stable and feasible | whole cycle | "
+             "Ee range (feasible) | Ef range (feasible) | activation > 1 | max Re(λ) (1/s) |",
+             "|---|---:|---:|---:|:-:|---|---|---:|---:|"]
+    for v in d["variants"].values():
+        lines.append(
+            f"| {v['label']} | {v['fraction_both_eigenvalues_negative']:.0%} | "
+            f"{v['fraction_feasible']:.0%} | {v['fraction_stable_and_feasible']:.0%} | "
+            f"{'yes' if v['whole_cycle_stable_and_feasible'] else 'no'} | "
+            f"{_span(v['Ee_range_feasible'])} | {_span(v['Ef_range_feasible'])} | "
+            f"{_pct(v['fraction_activation_above_one'])} | "
+            f"{v['max_real_eigenvalue_per_s']:.3g} |")
+    lines += ["", "## Where and why stability fails", ""]
+    for v in d["variants"].values():
+        spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
+        lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle.")
+        for key, why in v["why_not"].items():
+            dom = max(why["dominant_positive_S_term"], key=why["dominant_positive_S_term"].get)
+            s_terms = ", ".join(f"{t.replace('_', '-')} {x:.3g}"
+                                for t, x in why["mean_S_terms_N_per_m"].items())
+            lines.append(f"- {_pct(why['fraction_of_cycle'])} of the cycle: {why['explanation']}; "
+                         f"the largest positive term of S there is the {dom.replace('_', '-')} "
+                         f"term (mean S terms, N/m: {s_terms}).")
+        lines.append("")
+    lines += ["## (a) Co-activation added to the minimal flexor activation", "",
+              "| variant | " + " | ".join(f"+{c}" for c in next(iter(d["variants"].values()))
+                                           ["coactivation"]) + " |",
+              "|---|" + "---:|" * len(next(iter(d["variants"].values()))["coactivation"])]
+    for v in d["variants"].values():
+        lines.append(f"| {v['label']} | " + " | ".join(
+            f"{x['fraction_stable_and_feasible']:.0%}" for x in v["coactivation"].values()) + " |")
+    lines += ["", "Fractions of the cycle stable and feasible; the extensor is re-solved from "
+              "Eq. 1 so that FG is reproduced.", "",
+              "## (c) How good is the biarticular approximation?", ""]
+    for key, v in d["biarticular_approximation_check"].items():
+        lines.append(f"- {v['label']}: flexor length changes by "
+                     f"{1000 * v['flexor_length_change_m']:.1f} mm over the trajectory (max "
+                     f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
+                     f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle.")
+    lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
+              "geometric_functions.png (Figs. 1-2), fourbar.png.", ""]
+    return "\n".join(lines)
+
+
+def write_report(comparison: Comparison, out) -> dict:
+    """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
+    from pathlib import Path
+
+    from . import plots
+    from .io import atomic_write_json, atomic_write_text, save_figure
+
+    out = Path(out)
+    paths = {
+        "json": atomic_write_json(out / "compare.json", _jsonable(comparison.as_dict())),
+        "markdown": atomic_write_text(out / "compare.md", markdown(comparison)),
+    }
+    mcr = next(v.model for v in comparison.variants if v.knee == "mcr")
+    hinge = next(v.model for v in comparison.variants if v.knee == "hinge")
+    figures = {
+        "eigenvalues": plots.eigenvalue_figure(comparison),
+        "activations": plots.activation_figure(comparison),
+        "geometric_functions": plots.geometric_functions_figure([hinge, mcr]),
+        "fourbar": plots.fourbar_figure(mcr),
+    }
+    for name, fig in figures.items():
+        paths[name] = save_figure(fig, out / f"{name}.png", dpi=110)
+        plots.close(fig)
+    return paths
+
+
+def _jsonable(obj):
+    """NaN/inf -> None, tuples -> lists, NumPy scalars -> Python: strict JSON."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj

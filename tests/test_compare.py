@@ -1,0 +1,95 @@
+"""The four-variant comparison (research questions a-c) end to end."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import kneestab
+from kneestab import InputError, ParameterError
+from kneestab.compare import PAPER_VARIANTS, compare, markdown, write_report
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    return compare(samples=120, coactivation=(0.0, 0.1))
+
+
+def test_all_four_variants_and_the_headline(comparison):
+    d = comparison.as_dict()
+    assert list(d["variants"]) == [f"{k}_{f}" for k, f in PAPER_VARIANTS]
+    h = d["headline"]
+    whole = {v["label"] for v in d["variants"].values() if v["whole_cycle_stable_and_feasible"]}
+    assert set(h["whole_cycle_stable"]) == whole
+    assert h["reproduced"] == (whole == {"MCR bi"})
+    assert ("Reproduced" if h["reproduced"] else "Not reproduced") in h["statement"]
+
+
+def test_summaries_agree_with_direct_evaluation(comparison):
+    t, X, V, FG = kneestab.knee_bend(120)
+    for key in PAPER_VARIANTS:
+        res = kneestab.Model(*key).evaluate(X, V, FG)
+        got = comparison.as_dict()["variants"]["_".join(key)]
+        assert got["fraction_stable_and_feasible"] == pytest.approx(
+            (res.stable & res.feasible).mean())
+        assert got["fraction_both_eigenvalues_negative"] == pytest.approx(
+            (res.eig.real < 0).all(axis=1).mean())
+        # every sample that is not stable and feasible has exactly one reason
+        total = sum(w["fraction_of_cycle"] for w in got["why_not"].values())
+        assert total == pytest.approx(1 - got["fraction_stable_and_feasible"])
+
+
+def test_coactivation_reproduces_FG_and_zero_level_is_minimal(comparison):
+    for v in comparison.variants:
+        zero = v.coactivation["0"]
+        assert zero["fraction_stable_and_feasible"] == pytest.approx(v.ok.mean(), abs=0.02)
+        r = v.result
+        Ef = r.Ef + 0.1
+        Ee = (r.FG + r.Gf * r.fmf * Ef) / (r.Ge * r.fme)
+        again = v.model.evaluate(r.X, r.V, r.FG, Ee=Ee, Ef=Ef)
+        np.testing.assert_allclose(again.FG_model, r.FG, rtol=1e-9)
+
+
+def test_biarticular_check_reports_small_length_change(comparison):
+    for v in comparison.as_dict()["biarticular_approximation_check"].values():
+        assert 0 < v["flexor_length_change_m"] < 0.01
+
+
+def test_report_files(comparison, tmp_path):
+    paths = write_report(comparison, tmp_path)
+    data = json.loads(paths["json"].read_text())           # strict JSON: no NaN
+    assert set(data["variants"]) == {f"{k}_{f}" for k, f in PAPER_VARIANTS}
+    md = paths["markdown"].read_text()
+    for label in ("HJ mono", "HJ bi", "MCR mono", "MCR bi"):
+        assert f"| {label} |" in md
+    for name in ("eigenvalues", "activations", "geometric_functions", "fourbar"):
+        assert paths[name].read_bytes()[:4] == b"\x89PNG"
+    assert md == markdown(comparison)
+
+
+def test_user_trajectory_and_parameters():
+    t, X, V, FG = kneestab.knee_bend(60, amplitude=0.05)
+    c = compare(t, X, V, FG, params={"m": 70.0, "fiso_e": 20000.0}, coactivation=(0.0,))
+    assert all(v.model.params["m"] == 70.0 for v in c.variants)
+    with pytest.raises(ParameterError, match="not used by any variant: nonsense"):
+        compare(t, X, V, FG, params={"nonsense": 1.0})
+    with pytest.raises(InputError, match="X, V and FG together"):
+        compare(t, X)
+
+
+def test_compare_command(tmp_path):
+    t, X, V, FG = kneestab.knee_bend(80)
+    csv = tmp_path / "bend.csv"
+    np.savetxt(csv, np.c_[t, X, V, FG], delimiter=",", header="t,X,V,FG", comments="")
+    out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "r"),
+                          "--trajectory", str(csv)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "MCR bi" in out.stdout and (tmp_path / "r" / "compare.md").exists()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,X\n0,0.7\n")
+    out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "s"),
+                          "--trajectory", str(bad)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and "lacks the column(s) V, FG" in out.stderr
