@@ -4,11 +4,17 @@ Contenders, all on the default knee bend (hinge knee, monoarticular flexor, mini
 activations), N = 10³, 10⁵, 10⁶ samples:
 
   (a) ``Model.evaluate``, compiled backend, default threads (both cores from 2x20000 samples)
+  (a') the same for the moving-centre knee (knee="mcr") with flexor="mono" and "bi"
   (b) the same with ``KNEESTAB_THREADS=1``
   (c) ``Model.evaluate`` with CasADi's interpreter (a worker process, KNEESTAB_BACKEND=interpreter)
   (d) ``sympy.lambdify`` of the very same SymPy programs (NumPy, cse=True, same Newton)
   (e) the hand-written NumPy version (bench/handwritten_numpy.py)
   (f) the hand-written plain scalar C loop (bench/plain_c.c, one core)
+
+The MCR/hinge time ratio at 10⁶ is checked against the issue's target (MCR within 3x).
+A parameter sweep (``kneestab.sweeps.force_length_sweep``, a 100 x 100 grid of the limb
+widths of both muscles = 10⁴ parameter sets x 200 samples) is timed for hinge-mono and
+mcr-bi: each set is one ``Model.with_params`` + one ``Model.evaluate``.
 
 Each time is the best of several repeats; contenders are interleaved (order rotated every
 repeat) so that noise from other work on the machine hits all of them alike. Then: peak
@@ -49,8 +55,15 @@ REPEATS = {10**3: 5, 10**5: 5, 10**6: 5}
 MIN_SECONDS = 0.05  # each timing repeats the call until it takes at least this long
 PY = sys.executable
 
-TARGETS = {  # issue targets at 10⁶ samples
-    "lambdify": 4.0, "numpy": 2.0, "plain_c": 1.5, "memory": 3.0, "warm": 0.5}
+TARGETS = {  # issue targets at 10⁶ samples; "sweep": seconds for 10⁴ sets x 200 samples
+    "lambdify": 4.0, "numpy": 2.0, "plain_c": 1.5, "memory": 3.0, "warm": 0.5, "mcr": 3.0,
+    "sweep": 10.0}
+#: the MCR variants timed beside the hinge (contender name -> (knee, flexor))
+MCR_VARIANTS = {"mcr_mono": ("mcr", "mono"), "mcr_bi": ("mcr", "bi")}
+SWEEP_GRID = 100          # 100 x 100 force-length grid = 10⁴ parameter sets
+SWEEP_SAMPLES = 200
+SWEEP_VARIANTS = (("hinge", "mono"), ("mcr", "bi"))
+SWEEP_REPEATS = 2
 
 
 def log(msg: str) -> None:
@@ -154,10 +167,10 @@ def make_contenders(model, worker, pc):
             return (time.perf_counter() - t0) / inner
         return timer
 
-    def evaluate(threads):
+    def evaluate(threads, m=model):
         def call(X, V, FG, _):
             with Threads(threads):
-                return model.evaluate(X, V, FG)
+                return m.evaluate(X, V, FG)
         return call
 
     def lam(X, V, FG, zeros):
@@ -165,6 +178,10 @@ def make_contenders(model, worker, pc):
 
     contenders = {
         "compiled": ("(a) Model.evaluate, compiled, default threads", timed(evaluate(None))),
+        **{name: (f"(a') Model.evaluate, compiled, default threads, knee={knee}, "
+                  f"flexor={flexor}", timed(evaluate(None, kneestab.Model(knee=knee,
+                                                                           flexor=flexor))))
+           for name, (knee, flexor) in MCR_VARIANTS.items()},
         "compiled1": ("(b) Model.evaluate, compiled, KNEESTAB_THREADS=1", timed(evaluate(1))),
         "interpreter": ("(c) Model.evaluate, CasADi interpreter", worker.seconds),
         "lambdify": ("(d) sympy lambdify (NumPy, cse=True)", timed(lam)),
@@ -235,6 +252,43 @@ def run_speed(contenders) -> dict:
     return best
 
 
+# --- parameter sweeps ------------------------------------------------------------------------
+
+def run_sweeps() -> dict:
+    """10⁴ parameter sets x 200 samples per variant: a SWEEP_GRID x SWEEP_GRID grid of the
+    ascending/descending limb widths of both muscles (factors 0.5..1.8, every set possible).
+    Best of SWEEP_REPEATS; plus the time of ``with_params`` alone on the same sets."""
+    from kneestab import sweeps
+    _, X, V, FG = kneestab.knee_bend(samples=SWEEP_SAMPLES)
+    factors = np.linspace(0.5, 1.8, SWEEP_GRID)
+    out = {}
+    for knee, flexor in SWEEP_VARIANTS:
+        model = kneestab.Model(knee=knee, flexor=flexor)
+        sweeps.force_length_sweep(model, X, V, FG, factors[:10], muscle="both")  # warm-up
+        best, res = math.inf, None
+        for _ in range(SWEEP_REPEATS):
+            gc.collect()
+            t0 = time.perf_counter()
+            res = sweeps.force_length_sweep(model, X, V, FG, factors, muscle="both")
+            best = min(best, time.perf_counter() - t0)
+        sets = res.params[:2000]
+        gc.collect()
+        t0 = time.perf_counter()
+        for changes in sets:
+            model.with_params(**changes)
+        with_params = (time.perf_counter() - t0) / len(sets)
+        frac = res.fraction_stable_and_feasible
+        out[f"{knee}_{flexor}"] = {
+            "knee": knee, "flexor": flexor, "sets": res.size, "samples": res.samples,
+            "seconds": best, "with_params": with_params,
+            "impossible": int((~res.ok).sum()),
+            "whole_cycle": int(res.whole_cycle_stable_and_feasible.sum()),
+            "fraction_range": (float(np.nanmin(frac)), float(np.nanmax(frac)))}
+        log(f"sweep {knee}-{flexor}: {res.size} sets x {res.samples} samples in {best:.2f} s "
+            f"({res.size / best:,.0f} sets/s; with_params {with_params * 1e6:.0f} us/set)")
+    return out
+
+
 # --- memory ---------------------------------------------------------------------------------
 
 MEMORY_SCRIPT = r"""
@@ -257,7 +311,7 @@ n = int(sys.argv[1])
 model = kneestab.Model()
 _, X, V, FG = kneestab.knee_bend(samples=n)
 model.evaluate(X[:1000], V[:1000], FG[:1000])  # load the library, warm up
-out = {"threads": kneestab.backend.threads_for(n)}
+out = {"threads": kneestab.backend.threads_for(n), "n_out": model._meta["sample"]["n_out"]}
 gc.collect()
 rss0 = status("VmRSS:")
 reset_peak()
@@ -288,7 +342,7 @@ def run_memory(n=10**6) -> dict:
     if done.returncode != 0:
         raise RuntimeError("memory measurement failed:\n" + done.stderr[-3000:])
     out = json.loads(done.stdout)
-    out["output_bytes"] = 33 * 8 * n  # 33 float64 kernel outputs of length N
+    out["output_bytes"] = out["n_out"] * 8 * n  # float64 kernel outputs of length N
     return out
 
 
@@ -302,8 +356,9 @@ def run_derive() -> float:
         wall = time.perf_counter() - t0
         if done.returncode != 0:
             raise RuntimeError("python -m derivations failed:\n" + done.stderr[-3000:])
-        if not Path(tmp, "kneestab_kernels.c").exists():
-            raise RuntimeError("python -m derivations wrote no kneestab_kernels.c")
+        # one C file per variant (hinge_mono.c, mcr_bi.c, ...) and the manifest
+        if not (Path(tmp, "manifest.json").exists() and list(Path(tmp).glob("*.c"))):
+            raise RuntimeError("python -m derivations wrote no manifest.json and C kernels")
     return wall
 
 
@@ -404,7 +459,7 @@ def _met(ok: bool) -> str:
     return "**met**" if ok else "**not met**"
 
 
-def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
+def report(contenders, best, memory, derive, cold, warm, sweep, elapsed) -> str:
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     threads = {n: ks_backend.threads_for(n) for n in SIZES}
     lines = [
@@ -418,7 +473,9 @@ def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
         "the call "
         f"until a timing lasts {MIN_SECONDS} s. Expect +-20 % between runs.",
         "- Workload: the default knee bend (`kneestab.knee_bend(samples=N)`), hinge knee, "
-        "monoarticular flexor, minimal activations, all 33 kernel outputs. Parameter-only work "
+        f"monoarticular flexor, minimal activations, all {memory['n_out']} kernel outputs; "
+        "rows (a') the same "
+        "call for the moving-centre knee (`knee=\"mcr\"`). Parameter-only work "
         "(Model construction, `prepare`) is excluded for every contender.",
         "- Default threads used by (a): " + ", ".join(f"N = {_sci(n)}: {threads[n]}"
                                                       for n in SIZES)
@@ -459,6 +516,13 @@ def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
         + " | ".join(f"{ratio('compiled1', 'compiled', n):.2f}x" for n in SIZES)
         + " | (thread speed-up) | |",
     ]
+    for name, (knee, flexor) in MCR_VARIANTS.items():
+        if name in best:
+            r_mcr = ratio(name, "compiled", big)
+            lines.append(
+                f"| knee={knee}, flexor={flexor} time / hinge-mono time (both default "
+                "threads) | " + " | ".join(f"{ratio(name, 'compiled', n):.2f}x" for n in SIZES)
+                + f" | <= {TARGETS['mcr']:g}x slower | {_met(r_mcr <= TARGETS['mcr'])} |")
     for a, b, text in (("lambdify", "kernel", "lambdify / kernel alone (default threads)"),
                        ("numpy", "kernel", "hand-written NumPy / kernel alone (default threads)"),
                        ("kernel1", "plain_c", "kernel alone 1 thread / plain C loop")):
@@ -469,7 +533,7 @@ def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
     peak_ratio = memory["rss_peak"] / memory["output_bytes"]
     lines += [
         "", f"## Peak memory, `Model.evaluate` at N = 10^6 ({memory['threads']} threads)", "",
-        f"Output arrays: 33 float64 kernel outputs x 10^6 = {out_mb:.0f} MB "
+        f"Output arrays: {memory['n_out']} float64 kernel outputs x 10^6 = {out_mb:.0f} MB "
         f"(the Result keeps them as {memory['n_fields']} fields plus an (N, 2) complex "
         "eigenvalue array; case and the flags become int64/bool copies).", "",
         "| measure | MB | x output arrays | |", "|---|---:|---:|---|",
@@ -483,6 +547,27 @@ def report(contenders, best, memory, derive, cold, warm, elapsed) -> str:
         f"| for comparison: hand-written NumPy, tracemalloc peak | "
         f"{memory['numpy_traced_peak'] / 1e6:.0f} | "
         f"{memory['numpy_traced_peak'] / memory['output_bytes']:.2f} | |",
+        "", f"## Parameter sweep: {SWEEP_GRID ** 2:,} parameter sets x {SWEEP_SAMPLES} "
+        "samples", "",
+        "`kneestab.sweeps.force_length_sweep(model, X, V, FG, np.linspace(0.5, 1.8, "
+        f"{SWEEP_GRID}), muscle=\"both\")`: a {SWEEP_GRID} x {SWEEP_GRID} grid of the ascending "
+        "and descending limb widths of both muscles on the default knee bend; per set one "
+        "`Model.with_params` (the `prepare` kernel and parameter checks) and one "
+        "`Model.evaluate` with minimal activations, plus the per-set fractions. Best of "
+        f"{SWEEP_REPEATS}; one thread (200 samples are below the threading threshold).", "",
+        "| variant | sets | total (s) | sets/s | us per set | of which `with_params` (us) | "
+        "impossible sets | whole-cycle stable & feasible sets | fraction stable & feasible "
+        f"(min..max) | target: < {TARGETS['sweep']:g} s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|---|",
+    ]
+    for sw in sweep.values():
+        lines.append(
+            f"| knee={sw['knee']}, flexor={sw['flexor']} | {sw['sets']:,} | {sw['seconds']:.2f} | "
+            f"{sw['sets'] / sw['seconds']:,.0f} | {sw['seconds'] / sw['sets'] * 1e6:.0f} | "
+            f"{sw['with_params'] * 1e6:.0f} | {sw['impossible']} | {sw['whole_cycle']} | "
+            f"{sw['fraction_range'][0]:.2f}..{sw['fraction_range'][1]:.2f} | "
+            f"{_met(sw['seconds'] < TARGETS['sweep'])} |")
+    lines += [
         "", "## Derivation, compilation, start-up", "",
         "| step | whole subprocess (s) | in-process (s) | |", "|---|---:|---:|---|",
         f"| `make derive` equivalent (`python -m derivations <tmp>`, PYTHONHASHSEED=0) | "
@@ -505,6 +590,10 @@ def main() -> int:
     if model.backend != "compiled":
         raise SystemExit(f"the compiled backend is not in use ({model.backend}); unset "
                          "KNEESTAB_BACKEND and make sure a C compiler is available")
+    for knee, flexor in MCR_VARIANTS.values():
+        backend = kneestab.Model(knee=knee, flexor=flexor).backend
+        if backend != "compiled":
+            raise SystemExit(f"knee={knee}, flexor={flexor} runs the {backend} backend")
     if plain_c.compiler() is None:
         raise SystemExit("no C compiler for the plain C contender")
     log("building contenders (lambdify of the SymPy programs takes a few seconds) ...")
@@ -516,6 +605,8 @@ def main() -> int:
         best = run_speed(contenders)
     finally:
         worker.close()
+    log("parameter sweeps (10^4 sets x 200 samples) ...")
+    sweep = run_sweeps()
     log("peak memory at 10^6 ...")
     memory = run_memory()
     log("make derive equivalent ...")
@@ -524,7 +615,8 @@ def main() -> int:
     cold = run_cold_compile()
     log("warm import + first evaluate ...")
     warm = run_warm_start()
-    text = report(contenders, best, memory, derive, cold, warm, time.perf_counter() - t_start)
+    text = report(contenders, best, memory, derive, cold, warm, sweep,
+                  time.perf_counter() - t_start)
     print(text)
     atomic_write_text(BENCH / "RESULTS.md", text)
     log(f"wrote {BENCH / 'RESULTS.md'}")
