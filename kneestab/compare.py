@@ -39,6 +39,7 @@ class VariantComparison:
     model: Model
     result: object
     coactivation: dict = field(default_factory=dict)
+    sweeps: dict = field(default_factory=dict)   # name -> sweeps.SweepResult (question d)
 
     @property
     def label(self) -> str:
@@ -108,6 +109,7 @@ class VariantComparison:
             "fraction_case": s["fraction_case"],
             "why_not": self.diagnosis(),
             "coactivation": self.coactivation,
+            "sweeps": {name: _sweep_summary(r) for name, r in self.sweeps.items()},
         }
 
 
@@ -147,6 +149,24 @@ class Comparison:
                     "max_flexor_shortening_velocity_m_per_s": float(np.abs(v.result.vmf).max()),
                 } for v in self.checks},
         }
+
+
+def _sweep_summary(result) -> dict:
+    """Range of the stable-and-feasible fraction over a sweep, its best set, and (1-D) the
+    ranges of the swept value with the whole cycle stable and feasible."""
+    frac = result.fraction_stable_and_feasible
+    finite = np.isfinite(frac)
+    out = {"names": list(result.names), "sets": int(frac.size),
+           "impossible_sets": int((~finite).sum())}
+    if finite.any():
+        best = int(np.nanargmax(frac))
+        out.update(fraction_stable_and_feasible_range=(float(np.nanmin(frac)),
+                                                       float(np.nanmax(frac))),
+                   best={n: float(result.values[n].ravel()[best]) for n in result.names},
+                   any_whole_cycle=bool(result.whole_cycle_stable_and_feasible.any()))
+    if len(result.names) == 1:
+        out["whole_cycle_ranges"] = [list(r) for r in result.stable_ranges(result.names[0])]
+    return out
 
 
 def _range(a):
@@ -196,11 +216,15 @@ def coactivation_study(model: Model, res, levels) -> dict:
 
 
 def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
-            coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600) -> Comparison:
+            coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
+            sweeps: bool = True, progress=None) -> Comparison:
     """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
 
     Without a trajectory the default knee bend is used (``samples`` over one cycle).
     ``params`` overrides parameters wherever a variant has them (e.g. ``m``, ``fiso_e``).
+    ``sweeps``: also research question (d), the force-length slopes and plateau width, and
+    1-D sweeps of the most uncertain assumed parameters (``kneestab.sweeps``), per variant;
+    ``progress(done, total)`` is told about them.
     """
     models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
                                                ("mcr", "bi_geometric")])
@@ -222,6 +246,14 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     variants = [run(key) for key in PAPER_VARIANTS]
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
+    if sweeps:
+        from . import sweeps as sw
+        for i, v in enumerate(variants):
+            v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
+                        "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
+                        **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
+            if progress:
+                progress(i + 1, len(variants))
     checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
     first = variants[0].result
     return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
@@ -271,7 +303,25 @@ def markdown(comparison: Comparison) -> str:
         lines.append(f"| {v['label']} | " + " | ".join(
             f"{x['fraction_stable_and_feasible']:.0%}" for x in v["coactivation"].values()) + " |")
     lines += ["", "Fractions of the cycle stable and feasible; the extensor is re-solved from "
-              "Eq. 1 so that FG is reproduced.", "",
+              "Eq. 1 so that FG is reproduced.", ""]
+    if any(v["sweeps"] for v in d["variants"].values()):
+        lines += ["## (d) Force-length slopes and the uncertain parameters", "",
+                  "Range of the fraction of the cycle stable and feasible over each sweep, the "
+                  "best value, and whether any value makes the whole cycle stable and feasible "
+                  "(force-length: limb widths scaled 0.5-2x, slope = 1/width; others "
+                  "+-30 % or +-15 deg around the default).", "",
+                  "| variant | sweep | fraction range | best | whole cycle anywhere |",
+                  "|---|---|---|---|:-:|"]
+        for v in d["variants"].values():
+            for name, sw in v["sweeps"].items():
+                if "best" not in sw:
+                    continue
+                lo, hi = sw["fraction_stable_and_feasible_range"]
+                best = ", ".join(f"{k}={x:.3g}" for k, x in sw["best"].items())
+                lines.append(f"| {v['label']} | {name} | {lo:.0%}-{hi:.0%} | {best} | "
+                             f"{'yes' if sw['any_whole_cycle'] else 'no'} |")
+        lines.append("")
+    lines += [
               "## (c) How good is the biarticular approximation?", ""]
     for key, v in d["biarticular_approximation_check"].items():
         lines.append(f"- {v['label']}: flexor length changes by "
@@ -279,7 +329,7 @@ def markdown(comparison: Comparison) -> str:
                      f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
                      f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle.")
     lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
-              "geometric_functions.png (Figs. 1-2), fourbar.png.", ""]
+              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png.", ""]
     return "\n".join(lines)
 
 
@@ -303,10 +353,19 @@ def write_report(comparison: Comparison, out) -> dict:
         "geometric_functions": plots.geometric_functions_figure([hinge, mcr]),
         "fourbar": plots.fourbar_figure(mcr),
     }
+    for v in comparison.variants:
+        if "force_length_extensor" in v.sweeps:
+            figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweeps_module().sweep_map_figure(
+                v.sweeps["force_length_extensor"], f"{v.label}: extensor force-length limb widths")
     for name, fig in figures.items():
         paths[name] = save_figure(fig, out / f"{name}.png", dpi=110)
         plots.close(fig)
     return paths
+
+
+def sweeps_module():
+    from . import sweeps
+    return sweeps
 
 
 def _jsonable(obj):

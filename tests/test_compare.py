@@ -93,3 +93,22 @@ def test_compare_command(tmp_path):
     out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "s"),
                           "--trajectory", str(bad)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and "lacks the column(s) V, FG" in out.stderr
+
+
+def test_force_length_and_uncertain_parameter_sweeps(comparison, tmp_path):
+    """Research question (d): per variant the force-length grid, the plateau and the
+    uncertain parameters are swept, summarised and mapped."""
+    d = comparison.as_dict()
+    for key, v in d["variants"].items():
+        sweeps = v["sweeps"]
+        assert {"force_length_extensor", "plateau_extensor", "flexion_opt_e",
+                "flexion_opt_f"} <= set(sweeps)
+        fl = sweeps["force_length_extensor"]
+        lo, hi = fl["fraction_stable_and_feasible_range"]
+        assert 0 <= lo <= v["fraction_stable_and_feasible"] <= hi <= 1
+        assert fl["names"] == ["ascending_factor", "descending_factor"]
+        for name in ("flexion_opt_e", "flexion_opt_f"):
+            assert "whole_cycle_ranges" in sweeps[name]
+    paths = write_report(comparison, tmp_path)
+    assert all(paths[f"sweep_force_length_{k}_{f}"].exists() for k, f in PAPER_VARIANTS)
+    assert "## (d) Force-length slopes" in paths["markdown"].read_text()
