@@ -246,8 +246,8 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     variants = [run(key) for key in PAPER_VARIANTS]
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
+    from . import sweeps as sw
     if sweeps:
-        from . import sweeps as sw
         for i, v in enumerate(variants):
             v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
                         "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
@@ -255,6 +255,10 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             if progress:
                 progress(i + 1, len(variants))
     checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
+    if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
+        for v in checks:
+            v.sweeps = {"hip_knee_ratio": sw.sweep(v.model, {"hip_knee_ratio":
+                                                            np.linspace(1.0, 3.0, 9)}, X, V, FG)}
     first = variants[0].result
     return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
 
@@ -324,12 +328,17 @@ def markdown(comparison: Comparison) -> str:
     lines += [
               "## (c) How good is the biarticular approximation?", ""]
     for key, v in d["biarticular_approximation_check"].items():
+        ratio = v["sweeps"].get("hip_knee_ratio")
+        spread = ("" if not ratio or "best" not in ratio else
+                  "; over hip:knee moment-arm ratios 1-3: {:.0%}-{:.0%}".format(
+                      *ratio["fraction_stable_and_feasible_range"]))
         lines.append(f"- {v['label']}: flexor length changes by "
                      f"{1000 * v['flexor_length_change_m']:.1f} mm over the trajectory (max "
                      f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
-                     f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle.")
+                     f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle"
+                     f"{spread}.")
     lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
-              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png.", ""]
+              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png, sweeps_uncertain_parameters.png.", ""]
     return "\n".join(lines)
 
 
@@ -353,6 +362,8 @@ def write_report(comparison: Comparison, out) -> dict:
         "geometric_functions": plots.geometric_functions_figure([hinge, mcr]),
         "fourbar": plots.fourbar_figure(mcr),
     }
+    if all(v.sweeps for v in comparison.variants):
+        figures["sweeps_uncertain_parameters"] = plots.uncertain_sweeps_figure(comparison)
     for v in comparison.variants:
         if "force_length_extensor" in v.sweeps:
             figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweeps_module().sweep_map_figure(

@@ -175,3 +175,35 @@ def fourbar_figure(model, flexion_degrees=(1, 20, 40, 60, 80, 100)):
     ax.set_title("Menschik four-bar: ACL (solid), PCL (dashed), patella (dot), ICR (x)")
     ax.legend(fontsize=8, loc="lower left")
     return fig
+
+
+def uncertain_sweeps_figure(comparison):
+    """Fraction of the cycle stable and feasible against each uncertain parameter (one panel
+    per parameter kind, one line per variant)."""
+    plt = _pyplot()
+    kinds = {"flexion_opt_e": "extensor optimum flexion", "flexion_opt_f": "flexor optimum flexion",
+             "plateau_extensor": "extensor plateau width / default"}
+    fig, axes = plt.subplots(1, len(kinds) + 1, figsize=(4.2 * (len(kinds) + 1), 3.8),
+                             constrained_layout=True, sharey=True)
+    for v in comparison.variants:
+        for ax, (name, label) in zip(axes, kinds.items()):
+            r = v.sweeps[name]
+            x = r.axes[0]
+            if r.units.get(r.names[0]) == "rad":
+                x, label = np.degrees(x), label + " (deg)"
+            ax.plot(x, r.fraction_stable_and_feasible, marker="o", ms=3, label=v.label)
+            ax.set_xlabel(label)
+        flex = [n for n in v.sweeps if n.startswith(("kuf", "flexor_insertion_y"))]
+        if flex:
+            r = v.sweeps[flex[0]]
+            axes[-1].plot(r.axes[0] / r.model.params[flex[0]], r.fraction_stable_and_feasible,
+                          marker="o", ms=3, label=f"{v.label} ({flex[0]})")
+    axes[-1].set_xlabel("flexor insertion / default (1)")
+    axes[0].set_ylabel("fraction of the cycle stable and feasible")
+    for ax in axes:
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].legend(fontsize=7)
+    fig.suptitle("Sensitivity to the assumed parameters (default knee bend, minimal activations)")
+    return fig

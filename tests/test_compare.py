@@ -109,6 +109,9 @@ def test_force_length_and_uncertain_parameter_sweeps(comparison, tmp_path):
         assert fl["names"] == ["ascending_factor", "descending_factor"]
         for name in ("flexion_opt_e", "flexion_opt_f"):
             assert "whole_cycle_ranges" in sweeps[name]
+    for check in d["biarticular_approximation_check"].values():
+        assert check["sweeps"]["hip_knee_ratio"]["sets"] == 9
     paths = write_report(comparison, tmp_path)
     assert all(paths[f"sweep_force_length_{k}_{f}"].exists() for k, f in PAPER_VARIANTS)
+    assert paths["sweeps_uncertain_parameters"].read_bytes()[:4] == b"\x89PNG"
     assert "## (d) Force-length slopes" in paths["markdown"].read_text()
