@@ -119,10 +119,11 @@ def test_stable_flag_is_routh_hurwitz(model, rng):
 
 
 @settings(max_examples=200, deadline=None)
-@given(x=st.floats(0.45, 0.855), v=st.floats(-3.0, 3.0), ee=st.floats(0.0, 1.0),
-       ef=st.floats(0.0, 1.0))
+@given(x=st.floats(0.45, 0.855), v=st.floats(-3.0, 3.0),
+       ee=st.floats(0.0, 1.0, allow_subnormal=False), ef=st.floats(0.0, 1.0, allow_subnormal=False))
 def test_a1_negative_for_nonnegative_activations(x, v, ee, ef):
-    """Force-velocity damping: a1 < 0 whenever some activation acts on a muscle with force."""
+    """Force-velocity damping: a1 < 0 whenever some activation acts on a muscle with force.
+    (Subnormal activations are excluded: a1 then underflows to -0.)"""
     m = kneestab.Model()
     res = m.evaluate([x], [v], [700.0], Ee=[ee], Ef=[ef])
     damping = ee * res.fle[0] + ef * res.flf[0]
