@@ -246,7 +246,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     variants = [run(key) for key in PAPER_VARIANTS]
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
-    from . import sweeps as sw
+    from . import sweeps as sw  # lazy: matplotlib-free until a report is written
     if sweeps:
         for i, v in enumerate(variants):
             v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
@@ -346,7 +346,7 @@ def write_report(comparison: Comparison, out) -> dict:
     """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
     from pathlib import Path
 
-    from . import plots
+    from . import plots, sweeps
     from .io import atomic_write_json, atomic_write_text, save_figure
 
     out = Path(out)
@@ -366,17 +366,12 @@ def write_report(comparison: Comparison, out) -> dict:
         figures["sweeps_uncertain_parameters"] = plots.uncertain_sweeps_figure(comparison)
     for v in comparison.variants:
         if "force_length_extensor" in v.sweeps:
-            figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweeps_module().sweep_map_figure(
+            figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweeps.sweep_map_figure(
                 v.sweeps["force_length_extensor"], f"{v.label}: extensor force-length limb widths")
     for name, fig in figures.items():
         paths[name] = save_figure(fig, out / f"{name}.png", dpi=110)
         plots.close(fig)
     return paths
-
-
-def sweeps_module():
-    from . import sweeps
-    return sweeps
 
 
 def _jsonable(obj):

@@ -95,7 +95,10 @@ def eigenvalue_figure(comparison):
                      "(red: not)", fontsize=10)
     np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8, ncol=3)
     np.atleast_1d(axes)[-1].set_xlabel("t (s)")
-    fig.suptitle("Eigenvalues of the linearised knee bend, minimal activations (cf. paper Fig. 6)")
+    p = comparison.variants[0].model.params
+    fig.suptitle("Eigenvalues of the linearised knee bend, minimal activations (cf. paper Fig. 6); "
+                 f"m = {p['m']:g} kg, stiffness margin {p['stiffness_margin']:g} N/m, "
+                 "other parameters default")
     return fig
 
 
