@@ -22,8 +22,6 @@ from .parameters import ANALYSIS, BODY, EXTENSOR, FLEXOR, Parameter
 from .program import UNDEFINED, Jets, Program, Select, as_flag, hoist_invariants
 
 GEOMETRIES = {"hinge": hinge.Geometry, "mcr": mcr.Geometry}
-#: the four variants of the paper; bi_geometric checks the "bi" approximation
-PAPER_VARIANTS = [(k, f) for k in ("hinge", "mcr") for f in ("mono", "bi")]
 
 #: per-sample inputs; ``prescribed`` = 1 uses Ee_in/Ef_in, 0 the minimal activations.
 SAMPLE_INPUTS = ["X", "V", "FG", "Ee_in", "Ef_in", "prescribed"]
@@ -217,15 +215,14 @@ class Variant:
         Xf, lef = sp.Function("X")(qq), sp.Function("l_e")(qq)
         G_e = -sp.Derivative(lef, qq) / sp.Derivative(Xf, qq)
         self.virtual_work = {"Ge": G_e, "dGe_dX": sp.diff(G_e, qq) / sp.Derivative(Xf, qq)}
-        vals = {"X": pts["X"], "le": pts["le"]}
 
         out["knee_coordinate"] = prog.assign("knee_coordinate", q)
         out["knee_angle"] = prog.assign("knee_angle", sp.pi - geo.flexion(q))
         out["flexion"] = prog.assign("flexion", geo.flexion(q))
-        out["newton_residual"] = prog.assign("newton_residual", vals["X"] - Xs)
+        out["newton_residual"] = prog.assign("newton_residual", pts["X"] - Xs)
 
         # Muscles (Eq. 6-9): rigid tendon, length offset from the optimum angle.
-        out["lme"] = prog.assign("lme", p["lopt_e"] + vals["le"] - dsym["lpath_opt_e"])
+        out["lme"] = prog.assign("lme", p["lopt_e"] + pts["le"] - dsym["lpath_opt_e"])
         out["lmf"] = prog.assign("lmf", lmf)
         out["vme"] = prog.assign("vme", out["Ge"] * Vs)
         out["vmf"] = prog.assign("vmf", -out["dlmf_dX"] * Vs)
@@ -356,7 +353,3 @@ def minimal_activations(FG, ext_gain, flex_gain, S, B, k, guarded):
         "solvable": has_extensor,
         "admissible": sp.Or(coactivate, Ee_alone * S + k <= 0),
     }
-
-
-def all_variants():
-    return [Variant(k, f) for k in GEOMETRIES for f in FLEXORS]

@@ -177,8 +177,6 @@ class Geometry:
         }
 
     leg_extension = staticmethod(leg_extension)
-    extensor_path = staticmethod(extensor_path)
-    flexor_path = staticmethod(flexor_path)
     def constraints(self, prog):
         return constraints()
     paper_forms = staticmethod(paper_forms)
