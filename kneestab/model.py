@@ -30,6 +30,15 @@ class ParameterInfo:
     knee_internal: bool   # scaled by scaled_to_knee_depth
 
 
+_INFO: dict[str, dict[str, ParameterInfo]] = {}  # per variant, built once
+
+
+def _variant_info(meta: dict) -> dict[str, ParameterInfo]:
+    if meta["variant"] not in _INFO:
+        _INFO[meta["variant"]] = {p["name"]: ParameterInfo(**p) for p in meta["parameters"]}
+    return _INFO[meta["variant"]]
+
+
 def _variant_meta(knee: str, flexor: str) -> dict:
     if knee not in KNEES:
         raise ParameterError(f"unknown knee {knee!r}; choose one of {', '.join(KNEES)}")
@@ -49,11 +58,15 @@ class Model:
         self.knee, self.flexor = knee, flexor
         self._meta = _variant_meta(knee, flexor)
         self.variant = self._meta["variant"]
-        self._info = {p["name"]: ParameterInfo(**p) for p in self._meta["parameters"]}
+        self._info = _variant_info(self._meta)
         values = {name: info.default for name, info in self._info.items()}
-        values.update(self._checked(params))
+        self._set(values, params)
+
+    def _set(self, values: dict, changes: dict) -> None:
+        """Check ``changes`` only (``values`` are valid already) and run the prepare kernel."""
+        values.update(self._checked(changes))
         self._values = values
-        self._vector = np.array([values[n] for n in self._info], dtype=np.float64)
+        self._vector = np.fromiter(values.values(), dtype=np.float64, count=len(values))
         self._derived, self._range = self._prepare()
 
     # --- parameters ------------------------------------------------------------------------
@@ -69,7 +82,11 @@ class Model:
 
     def with_params(self, **changes: float) -> "Model":
         """A new model with some parameters changed (same kernels, no re-derivation)."""
-        return Model(self.knee, self.flexor, **{**self._values, **changes})
+        new = object.__new__(Model)
+        new.knee, new.flexor, new._meta, new.variant, new._info = (
+            self.knee, self.flexor, self._meta, self.variant, self._info)
+        new._set(dict(self._values), changes)
+        return new
 
     def _checked(self, params: dict) -> dict:
         out = {}
