@@ -9,11 +9,13 @@ from __future__ import annotations
 from . import backend as _backend
 from .errors import (ArtefactError, BackendWarning, InputError, KernelError, KneestabError,
                      ParameterError, RangeError)
+from .floquet import FloquetResult, IntegrationError, floquet_multipliers
 from .model import FLEXORS, KNEES, Model
 from .result import Result
 from .trajectories import knee_bend
 
 __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLEXORS",
+           "floquet_multipliers", "FloquetResult", "IntegrationError",
            "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
            "ArtefactError", "BackendWarning"]
 __version__ = "0.1.0"
