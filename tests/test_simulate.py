@@ -1,0 +1,81 @@
+"""Forward simulation of Eq. 10 and the cycle's monodromy matrix (issue 4, §1-2)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import kneestab
+from kneestab import InputError
+from kneestab.simulate import cycle_floquet, simulate
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    """MCR-bi on the default knee bend with activations that reproduce FG: the minimal ones
+    clipped to [0, 1] are not enough, so use a prescribed feasible pair (Ee from Eq. 1)."""
+    m = kneestab.Model("mcr", "bi")
+    t, X, V, FG = kneestab.knee_bend(400)
+    res = m.evaluate(X, V, FG, t=t)
+    Ef = np.full_like(X, 0.05)
+    Ee = (FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+    assert 0 <= Ee.min() and Ee.max() <= 1
+    return m, t, X, V, Ee, Ef
+
+
+def test_unperturbed_simulation_reproduces_the_trajectory(cycle):
+    m, t, X, V, Ee, Ef = cycle
+    sim = simulate(m, t, Ee, Ef, (X[0], V[0]), duration=t[-1] + (t[1] - t[0]), samples=200)
+    X_true = 0.76 - 0.09 * np.cos(2 * np.pi * 1.5 * sim.t)
+    # deviations come from the spline of the sampled activations (400 per cycle)
+    assert np.abs(sim.X - X_true).max() < 1e-4
+
+
+def test_monodromy_equals_finite_differences_of_end_states(cycle):
+    """d x(T)/d x0 from CVODES sensitivities equals central differences of simulated end
+    states, within the differences' own error (estimated from two step sizes: the right-hand
+    side has slope kinks at the force-length corners, so the differences are only O(h))."""
+    m, t, X, V, Ee, Ef = cycle
+    T = t[-1] + (t[1] - t[0])
+    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+
+    def differences(h):
+        cols = []
+        for dx in (np.array([h, 0.0]), np.array([0.0, h])):
+            up = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) + dx, T, samples=1)
+            dn = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) - dx, T, samples=1)
+            cols.append((np.r_[up.X[-1], up.V[-1]] - np.r_[dn.X[-1], dn.V[-1]]) / (2 * h))
+        return np.array(cols).T
+
+    fine, coarse = differences(1e-5), differences(4e-5)
+    error = np.abs(fine - coarse)
+    assert np.all(np.abs(flo.monodromy - fine) <= 2 * error + 1e-6 * np.abs(fine).max())
+    assert np.abs(flo.monodromy - fine).max() < 0.01 * np.abs(fine).max()
+    assert flo.multipliers.size == 2
+
+
+def test_cycle_floquet_can_disagree_with_the_frozen_time_verdict(cycle):
+    """MCR-bi with a constant co-activation Ef = 0.05: unstable by the frozen-time criterion
+    for most of the cycle, yet both Floquet multipliers lie inside the unit circle."""
+    m, t, X, V, Ee, Ef = cycle
+    res = m.evaluate(X, V, np.zeros_like(X), Ee=Ee, Ef=Ef)  # FG is not used when prescribed
+    assert res.stable.mean() < 0.5
+    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+    assert flo.stable and flo.spectral_radius < 0.5
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"Ee": -0.1}, r"Ee\[0\] = -0.1 is outside \[0, 1\]"),
+    ({"Ef": 1.5}, r"Ef\[0\] = 1.5 is outside \[0, 1\]"),
+    ({"x0": (0.7,)}, "x0 must be two finite numbers"),
+    ({"duration": 0.0}, "duration must be finite and > 0"),
+])
+def test_bad_input(cycle, change, match):
+    m, t, X, V, Ee, Ef = cycle
+    args = {"Ee": Ee.copy(), "Ef": Ef.copy(), "x0": (X[0], V[0]), "duration": 0.1}
+    for k, v in change.items():
+        if k in ("Ee", "Ef"):
+            args[k][0] = v
+        else:
+            args[k] = v
+    with pytest.raises(InputError, match=match):
+        simulate(m, t, args["Ee"], args["Ef"], args["x0"], args["duration"])
