@@ -71,6 +71,7 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, conds) -> dict:
                        "n_out": kinematics_fn.numel_out(0)},
         "coordinate": variant.geometry.coordinate_name,
         "reference_knee_depth": variant.geometry.reference_knee_depth,
+        "range": variant.geometry.valid_range,
         "latex": conds,
     }
 

@@ -64,11 +64,7 @@ class Lambdified:
         """``groups``: input group name -> sequence of values (arrays or mpf) in symbol order.
         Returns the output vector (list, one entry per output)."""
         values = [float("nan") if self.module == "numpy" else _mp_nan()]
-        for name, symbols in self.program.inputs:
-            given = list(groups[name])
-            if len(given) != len(symbols):
-                raise ValueError(f"{name}: expected {len(symbols)} values, got {len(given)}")
-            values += given
+        values += _flat_inputs(self.program, groups)
         env = {}
         for kind, sym, fn, extra, steps in self.steps:
             if kind == "assign":
@@ -85,6 +81,17 @@ class Lambdified:
             env[sym] = val
         return [env[s] if s in env else values[1 + _input_index(self.program, s)]
                 for s in self.program.outputs]
+
+
+def _flat_inputs(program: Program, groups: dict) -> list:
+    """The input groups' values, checked and concatenated in the program's order."""
+    values = []
+    for name, symbols in program.inputs:
+        given = list(groups[name])
+        if len(given) != len(symbols):
+            raise ValueError(f"{name}: expected {len(symbols)} values, got {len(given)}")
+        values += given
+    return values
 
 
 def _input_index(program, sym):
@@ -155,13 +162,7 @@ class ProgramFunction:
         self._fn = namespace["program"]
 
     def __call__(self, **groups):
-        values = []
-        for name, symbols in self.program.inputs:
-            given = list(groups[name])
-            if len(given) != len(symbols):
-                raise ValueError(f"{name}: expected {len(symbols)} values, got {len(given)}")
-            values += given
-        return self._fn(*values)
+        return self._fn(*_flat_inputs(self.program, groups))
 
 
 @lru_cache(maxsize=None)

@@ -14,7 +14,8 @@ import numpy as np
 
 from .errors import InputError, ParameterError
 from .model import Model
-from .trajectories import knee_bend
+from .result import finite_range, runs
+from .trajectories import cycle_duration, knee_bend
 
 PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
 LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
@@ -54,8 +55,9 @@ class VariantComparison:
         return bool(self.ok.all())
 
     def positive_intervals(self) -> list[tuple[float, float]]:
-        """Spans of the time axis where max Re(lambda) > 0."""
-        return _spans(self.result.t, self.result.eig[:, 0].real > 0)
+        """Spans (first, last sample time) where max Re(lambda) > 0."""
+        t = self.result.t
+        return [(float(t[a]), float(t[b])) for a, b in runs(self.result.eig[:, 0].real > 0)]
 
     def diagnosis(self) -> dict:
         """Why the samples that are not stable-and-feasible fail, and which term of S makes
@@ -90,7 +92,8 @@ class VariantComparison:
 
     def summary(self) -> dict:
         s = self.result.summary()
-        period = _period(self.result.t)
+        period = cycle_duration(self.result.t)
+        positive = self.positive_intervals()
         return {
             "label": self.label, "knee": self.knee, "flexor": self.flexor,
             "fraction_both_eigenvalues_negative": float((self.result.eig.real < 0).all(1).mean()),
@@ -98,14 +101,14 @@ class VariantComparison:
             "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
             "whole_cycle_stable_and_feasible": self.whole_cycle,
             "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],
-            "Ee_range_feasible": _range(self.result.Ee[self.result.feasible]),
-            "Ef_range_feasible": _range(self.result.Ef[self.result.feasible]),
+            "Ee_range_feasible": finite_range(self.result.Ee[self.result.feasible]),
+            "Ef_range_feasible": finite_range(self.result.Ef[self.result.feasible]),
             "fraction_activation_above_one": float(((self.result.Ee > 1)
                                                     | (self.result.Ef > 1)).mean()),
             "max_real_eigenvalue_per_s": s["max_real_eigenvalue"],
-            "positive_real_eigenvalue_spans_s": self.positive_intervals(),
-            "positive_real_eigenvalue_spans_phase": [
-                (a / period, b / period) for a, b in self.positive_intervals()],
+            "positive_real_eigenvalue_spans_s": positive,
+            "positive_real_eigenvalue_spans_phase": [(a / period, b / period)
+                                                     for a, b in positive],
             "fraction_case": s["fraction_case"],
             "why_not": self.diagnosis(),
             "coactivation": self.coactivation,
@@ -138,7 +141,7 @@ class Comparison:
 
     def as_dict(self) -> dict:
         return {
-            "trajectory": {"samples": int(self.X.size), "duration_s": float(_period(self.t)),
+            "trajectory": {"samples": int(self.X.size), "duration_s": cycle_duration(self.t),
                            "X_range_m": [float(self.X.min()), float(self.X.max())]},
             "headline": self.headline(),
             "variants": {f"{v.knee}_{v.flexor}": v.summary() for v in self.variants},
@@ -169,22 +172,8 @@ def _sweep_summary(result) -> dict:
     return out
 
 
-def _range(a):
-    a = a[np.isfinite(a)]
-    return (float(a.min()), float(a.max())) if a.size else (None, None)
-
-
 def _pct(x: float) -> str:
     return f"{x:.1%}" if 0 < x < 0.01 else f"{x:.0%}"
-
-
-def _period(t):
-    return float(t[-1] - t[0] + (t[1] - t[0])) if t.size > 1 else 0.0
-
-
-def _spans(t, mask) -> list[tuple[float, float]]:
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
-    return [(float(t[a]), float(t[min(b, len(t)) - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def _models(params: dict | None, variants) -> dict:
@@ -264,12 +253,15 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
 
 
 def _span(r) -> str:
-    return "none" if r[0] is None else f"{r[0]:.2f}-{r[1]:.2f}"
+    return "none" if not np.isfinite(r[0]) else f"{r[0]:.2f}-{r[1]:.2f}"
 
 
 def markdown(comparison: Comparison) -> str:
     """The comparison as a Markdown report."""
-    d = comparison.as_dict()
+    return _markdown(comparison.as_dict())
+
+
+def _markdown(d: dict) -> str:
     h = d["headline"]
     lines = ["# kneestab compare: four model variants", "",
              f"Trajectory: {d['trajectory']['samples']} samples over "
@@ -350,10 +342,9 @@ def write_report(comparison: Comparison, out) -> dict:
     from .io import atomic_write_json, atomic_write_text, save_figure
 
     out = Path(out)
-    paths = {
-        "json": atomic_write_json(out / "compare.json", _jsonable(comparison.as_dict())),
-        "markdown": atomic_write_text(out / "compare.md", markdown(comparison)),
-    }
+    d = comparison.as_dict()
+    paths = {"json": atomic_write_json(out / "compare.json", d),
+             "markdown": atomic_write_text(out / "compare.md", _markdown(d))}
     mcr = next(v.model for v in comparison.variants if v.knee == "mcr")
     hinge = next(v.model for v in comparison.variants if v.knee == "hinge")
     figures = {
@@ -372,18 +363,3 @@ def write_report(comparison: Comparison, out) -> dict:
         paths[name] = save_figure(fig, out / f"{name}.png", dpi=110)
         plots.close(fig)
     return paths
-
-
-def _jsonable(obj):
-    """NaN/inf -> None, tuples -> lists, NumPy scalars -> Python: strict JSON."""
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj

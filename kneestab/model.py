@@ -220,16 +220,13 @@ class Model:
 
     def _check_range(self, X: np.ndarray) -> None:
         lo, hi = self._range
-        if self.knee == "mcr":  # closed: X(flexion_max) .. X(flexion_min)
-            bad = ~((X >= lo) & (X <= hi))
-            where = (f"[{lo:.6g}, {hi:.6g}] m (flexion between flexion_min and flexion_max)")
-        else:                   # open: neither folded nor straight (Ge -> inf)
-            bad = ~((X > lo) & (X < hi))
-            where = f"({lo:g}, {hi:g}) m (the knee must not be fully straight, lo + lu = {hi:g} m)"
+        rng = self._meta["range"]  # closed or open interval, from the geometry
+        bad = ~(((X >= lo) & (X <= hi)) if rng["closed"] else ((X > lo) & (X < hi)))
         if bad.any():
             i = int(np.argmax(bad))
+            left, right = "[]" if rng["closed"] else "()"
             raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
-                             + where)
+                             f"{left}{lo:.6g}, {hi:.6g}{right} m ({rng['note']})")
 
     def _check_output(self, fields: dict, X: np.ndarray, nan_count: int) -> None:
         resid = np.abs(fields["newton_residual"])

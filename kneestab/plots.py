@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .result import runs
+
 
 def _pyplot():
     import matplotlib
@@ -17,11 +19,8 @@ def close(fig):
 
 def _shade(ax, x, mask, **kw):
     """Shade the spans where ``mask`` holds."""
-    if not mask.any():
-        return
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
-    for a, b in zip(edges[::2], edges[1::2]):
-        ax.axvspan(x[a], x[min(b, len(x) - 1)], **kw)
+    for a, b in runs(mask):
+        ax.axvspan(x[a], x[min(b + 1, len(x) - 1)], **kw)
 
 
 def trajectory_figure(res, title: str | None = None):

@@ -117,8 +117,8 @@ class Result:
             "fraction_feasible": float(self.feasible.mean()),
             "fraction_stable_and_feasible": float(ok.mean()),
             "fraction_case": {c: float((self.case == c).mean()) for c in (1, 2, 3, 4)},
-            "Ee_range": _range(self.Ee),
-            "Ef_range": _range(self.Ef),
+            "Ee_range": finite_range(self.Ee),
+            "Ef_range": finite_range(self.Ef),
             "max_real_eigenvalue": float(re[finite].max()) if finite.any() else float("nan"),
             "unsolvable_samples": int((~self.solvable).sum()),
         }
@@ -129,6 +129,13 @@ class Result:
                 f"stable {s['fraction_stable']:.0%}, feasible {s['fraction_feasible']:.0%}>")
 
 
-def _range(a):
-    a = a[np.isfinite(a)]
+def finite_range(a) -> tuple[float, float]:
+    """(min, max) of the finite entries; NaNs if there are none."""
+    a = np.asarray(a)[np.isfinite(a)]
     return (float(a.min()), float(a.max())) if a.size else (float("nan"), float("nan"))
+
+
+def runs(mask) -> list[tuple[int, int]]:
+    """(first, last) indices of each run of consecutive True entries."""
+    edges = np.flatnonzero(np.diff(np.r_[0, np.asarray(mask, dtype=int), 0]))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]

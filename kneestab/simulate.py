@@ -17,6 +17,7 @@ import numpy as np
 from . import backend as _backend
 from .errors import InputError
 from .floquet import FloquetResult, IntegrationError
+from .trajectories import cycle_duration
 
 _PAD = 3  # samples wrapped around each end of a periodic activation grid
 
@@ -45,7 +46,7 @@ class _Dynamics:
             if a.min() < 0 or a.max() > 1:
                 i = int(np.argmax((a < 0) | (a > 1)))
                 raise InputError(f"{name}[{i}] = {a[i]:g} is outside [0, 1]")
-        self.period = float(t[-1] - t[0] + (t[1] - t[0])) if periodic else None
+        self.period = cycle_duration(t) if periodic else None
         if periodic:  # wrap a few samples around both ends so the spline is periodic
             grid = np.r_[t[-_PAD:] - self.period, t, t[:_PAD] + self.period]
             Ee, Ef = (np.r_[a[-_PAD:], a, a[:_PAD]] for a in (Ee, Ef))

@@ -50,6 +50,8 @@ from typing import Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .errors import ParameterError, RangeError
+from .io import jsonable
+from .result import runs
 
 __all__ = ["SweepResult", "sweep", "force_length_sweep", "plateau_sweep", "limb_widths",
            "uncertain_parameter_sweeps", "sweep_map_figure", "print_progress", "METRICS",
@@ -170,11 +172,11 @@ class SweepResult:
         metrics = {name: getattr(self, name).ravel() for name in METRICS}
         errors = self.error.ravel()
         for i in range(self.size):
-            rec = {k: _json_float(v[i]) for k, v in flat.items()}
+            rec = {k: jsonable(float(v[i])) for k, v in flat.items()}
             for k, v in self.params[i].items():
-                rec.setdefault(k, _json_float(v))
+                rec.setdefault(k, jsonable(float(v)))
             for name, arr in metrics.items():
-                rec[name] = bool(arr[i]) if arr.dtype == bool else _json_float(arr[i])
+                rec[name] = bool(arr[i]) if arr.dtype == bool else jsonable(float(arr[i]))
             rec["error"] = errors[i]
             records.append(rec)
         return records
@@ -217,15 +219,7 @@ class SweepResult:
         good = self.whole_cycle_stable_and_feasible.ravel()
         order = np.argsort(x, kind="stable")
         x, good = x[order], good[order]
-        ranges, start = [], None
-        for i in range(x.size):
-            if good[i] and start is None:
-                start = i
-            if start is not None and (not good[i] or i == x.size - 1):
-                stop = i if good[i] else i - 1
-                ranges.append((float(x[start]), float(x[stop])))
-                start = None
-        return ranges
+        return [(float(x[a]), float(x[b])) for a, b in runs(good)]
 
     def __repr__(self):
         ok = self.ok
@@ -233,11 +227,6 @@ class SweepResult:
         kind = "grid " + "x".join(map(str, self.shape)) if self.is_grid else f"{self.size} sets"
         return (f"<SweepResult {kind} over {', '.join(self.names)} of {self.model!r}: "
                 f"{int((~ok).sum())} impossible, {whole} whole-cycle stable and feasible>")
-
-
-def _json_float(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def _axis(name, values) -> np.ndarray:

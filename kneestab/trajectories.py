@@ -6,6 +6,12 @@ import numpy as np
 from .errors import InputError
 
 
+def cycle_duration(t) -> float:
+    """Duration of a cycle sampled without repeating its end point: t[-1] - t[0] + dt."""
+    t = np.asarray(t, dtype=float)
+    return float(t[-1] - t[0] + (t[1] - t[0])) if t.size > 1 else 0.0
+
+
 def knee_bend(samples: int = 400, cycles: float = 1.0, mean: float = 0.76,
               amplitude: float = 0.09, frequency: float = 1.5, m: float = 75.0,
               g: float = 9.81):

@@ -129,6 +129,8 @@ class Geometry:
     parameters = PARAMETERS
     coordinate_name = "beta"
     reference_knee_depth = 0.10  # [A] knee depth the defaults (r, ku, kuf) stand for
+    #: open interval: Ge -> inf at the straight leg
+    valid_range = {"closed": False, "note": "the knee must not be fully straight: X < lo + lu"}
 
     def prepare(self, prog: Program):
         """Parameter-only quantities, computed once per parameter set."""

@@ -187,6 +187,7 @@ class Geometry:
     parameters = PARAMETERS
     coordinate_name = "theta"
     reference_knee_depth = REFERENCE_KNEE_DEPTH
+    valid_range = {"closed": True, "note": "flexion between flexion_min and flexion_max"}
 
     def prepare(self, prog: Program):
         branch = prog.assign("fourbar_branch", branch_sign())
