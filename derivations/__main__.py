@@ -3,6 +3,7 @@
 Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <variant>.c          the variant's kernels (prepare, sample, kinematics) in one translation
                        unit, compiled on first use of that variant
+  <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), LaTeX
   <variant>.tex        the analytical conditions as a LaTeX document
@@ -23,6 +24,7 @@ import casadi as ca
 import sympy as sp
 
 from . import latex
+from .dynamics import INPUTS as DYNAMICS_INPUTS, STATE, dynamics_function, with_derivatives
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
 
@@ -53,7 +55,7 @@ class Clock:
         self.t = now
 
 
-def metadata(variant, prepare_fn, sample_fn, kinematics_fn, conds) -> dict:
+def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) -> dict:
     return {
         "variant": variant.name, "knee": variant.knee, "flexor": variant.flexor_name,
         "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
@@ -67,6 +69,8 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, conds) -> dict:
                    "outputs": variant.sample.output_names, "n_out": sample_fn.numel_out(0),
                    "n_instructions": sample_fn.n_instructions()},
         "c_source": f"{variant.name}.c",
+        "dynamics": {"function": dynamics_fn.name(), "c_source": f"{dynamics_fn.name()}.c",
+                     "state": STATE, "inputs": DYNAMICS_INPUTS},
         "kinematics": {"function": kinematics_fn.name(), "outputs": KINEMATICS,
                        "n_out": kinematics_fn.numel_out(0)},
         "coordinate": variant.geometry.coordinate_name,
@@ -104,15 +108,18 @@ def derive(out: Path) -> dict:
                        f"activations, eigenvalues, kinematics)")
             fns = [casadi_function(p) for p in (variant.prepare, variant.sample,
                                                 variant.kinematics)]
+            dynamics = dynamics_function(variant, fns[1])
             clock.step(f"{variant.name}: SymPy -> CasADi SX ({fns[1].n_instructions()} "
-                       f"instructions per sample)")
+                       f"instructions per sample, {dynamics.n_instructions()} for Eq. 10)")
             conds = latex.conditions(variant)
             artefacts[f"{variant.name}.tex"] = latex.document(variant, conds).encode()
             artefacts[f"{variant.name}.json"] = (json.dumps(
-                metadata(variant, *fns, conds), indent=1) + "\n").encode()
+                metadata(variant, *fns, dynamics, conds), indent=1) + "\n").encode()
             clock.step(f"{variant.name}: LaTeX and metadata")
-            functions += fns
+            functions += fns + [dynamics]
             artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
+            artefacts[f"{dynamics.name()}.c"] = _c_code(dynamics.name(),
+                                                        with_derivatives(dynamics))
     for fn in functions:
         artefacts[f"{fn.name()}.casadi"] = fn.serialize().encode()
     clock.step(f"C code generation and .casadi files ({len(functions)} functions)")

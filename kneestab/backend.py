@@ -105,21 +105,33 @@ def _casadi_version() -> str:
         return "unknown"
 
 
-def build_library(artefacts: Artefacts, variant: str, verbose: bool = False) -> Path:
-    """Compile (or find in the cache) the shared library of one variant; returns its path."""
+def build_library(artefacts: Artefacts, variant: str, verbose: bool = False,
+                  part: str = "kernels") -> Path:
+    """Compile (or find in the cache) one variant's shared library; returns its path.
+
+    ``part``: "kernels" (prepare, sample, kinematics and the batch loop) or "dynamics" (Eq. 10
+    and its derivatives, loaded by CasADi's ``external`` for simulation).
+    """
     cc = _compiler()
     if cc is None:
         raise KernelError("no C compiler found (set CC, or install gcc/cc)")
-    c_name = artefacts.variants[variant]["c_source"]
-    sources = [artefacts.bytes(c_name), _csrc().read_bytes()]
+    meta = artefacts.variants[variant]
+    if part == "kernels":
+        c_name, extra = meta["c_source"], [_csrc()]
+    elif part == "dynamics":
+        c_name, extra = meta["dynamics"]["c_source"], []
+    else:
+        raise ValueError(f"unknown library part {part!r}")
+    sources = [artefacts.bytes(c_name)] + [p.read_bytes() for p in extra]
     key = hashlib.sha256()
-    for part in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
-                           _casadi_version().encode(), platform.platform().encode(),
-                           platform.machine().encode()]:
-        key.update(hashlib.sha256(part).digest())
+    for piece in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
+                            _casadi_version().encode(), platform.platform().encode(),
+                            platform.machine().encode()]:
+        key.update(hashlib.sha256(piece).digest())
     digest = key.hexdigest()[:20]
     cache = cache_dir()
-    target = cache / f"kneestab-{variant}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
+    stem = variant if part == "kernels" else f"{variant}-{part}"
+    target = cache / f"kneestab-{stem}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
     if target.exists():
         return target
     cache.mkdir(parents=True, exist_ok=True)
@@ -127,7 +139,7 @@ def build_library(artefacts: Artefacts, variant: str, verbose: bool = False) -> 
         c_file = Path(tmp, c_name)
         c_file.write_bytes(sources[0])
         lib_tmp = Path(tmp, "kneestab.so")
-        cmd = cc + CFLAGS + [str(c_file), str(_csrc()), "-o", str(lib_tmp), "-lm"]
+        cmd = cc + CFLAGS + [str(c_file), *map(str, extra), "-o", str(lib_tmp), "-lm"]
         if verbose:
             print("compiling:", " ".join(cmd), file=sys.stderr)
         try:
@@ -246,6 +258,7 @@ class Kernels:
     def __init__(self, art: Artefacts, choice: str):
         self.artefacts, self.choice = art, choice
         self._compiled: dict[str, CompiledBackend] = {}
+        self._dynamics: dict = {}
         self._interpreter = InterpreterBackend(art)
         self._warned = False
         self._lock = threading.Lock()
@@ -270,6 +283,32 @@ class Kernels:
             self._compiled[variant] = backend
             return backend
 
+    def dynamics(self, variant: str):
+        """Eq. 10 of ``variant`` as a CasADi Function with derivatives: the compiled library
+        through ``casadi.external``, or the ``.casadi`` form when the kernels are interpreted."""
+        import casadi
+
+        name = self.artefacts.variants[variant]["dynamics"]["function"]
+        with self._lock:
+            if name in self._dynamics:
+                return self._dynamics[name]
+        fn = None
+        if isinstance(self.for_variant(variant), CompiledBackend):
+            try:
+                with self._lock:
+                    fn = casadi.external(name, str(build_library(self.artefacts, variant,
+                                                                 part="dynamics")))
+            except (KernelError, OSError, RuntimeError) as exc:
+                if self.choice == "compiled":
+                    raise KernelError(f"cannot load the compiled dynamics of {variant}: "
+                                      f"{exc}") from exc
+                warnings.warn(f"kneestab: compiled dynamics unavailable ({exc}); simulating "
+                              "with CasADi's interpreter", BackendWarning, stacklevel=3)
+        if fn is None:
+            fn = casadi.Function.deserialize(self.artefacts.bytes(f"{name}.casadi").decode())
+        with self._lock:
+            return self._dynamics.setdefault(name, fn)
+
 
 def kernels() -> Kernels:
     """The process-wide kernel runner; KNEESTAB_BACKEND=compiled|interpreter forces one."""
@@ -285,6 +324,11 @@ def kernels() -> Kernels:
 def backend_for(variant: str):
     """The backend (compiled or interpreter) that runs ``variant``'s kernels."""
     return kernels().for_variant(variant)
+
+
+def dynamics_for(variant: str):
+    """Eq. 10 of ``variant`` with its derivatives, as a CasADi Function (see Kernels.dynamics)."""
+    return kernels().dynamics(variant)
 
 
 def threads_for(n: int) -> int:

@@ -12,6 +12,7 @@ def _build(args) -> int:
         be = backend.backend_for(variant)
         where = getattr(be, "library", None)
         print(f"{variant:20s} {be.name}" + (f" ({where})" if where else ""), flush=True)
+        backend.dynamics_for(variant)  # Eq. 10 for simulation, compiled likewise
     return 0
 
 
@@ -98,7 +99,7 @@ def _compare(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("build", help="compile every variant's kernels (once, into the cache)").set_defaults(
+    sub.add_parser("build", help="compile every variant's kernels and dynamics (once, into the cache)").set_defaults(
         func=_build)
     params = sub.add_parser("params", help="table of parameters, defaults, units, sources")
     params.add_argument("--knee", default="hinge")

@@ -1,16 +1,17 @@
 """Forward simulation of Eq. 10 with given activation time courses (beyond the paper).
 
-dX/dt = V, dV/dt = (Ge Ee fme - Gf Ef fmf)/m - g, with Ee(t), Ef(t) interpolated by cubic
-B-splines through samples on a time grid, periodically when the trajectory is a cycle. The
-right-hand side is the variant's own sample kernel (its CasADi form, so CasADi's automatic
-differentiation gives the Jacobian); CVODES integrates it and its sensitivities, whose
-derivative of the end state with respect to the start state over one period is the
-monodromy matrix of the cycle.
+dX/dt = V, dV/dt = (Ge Ee fme - Gf Ef fmf + F_ext)/m - g, with Ee(t), Ef(t) interpolated by
+cubic B-splines through samples on a time grid, periodically when the trajectory is a cycle.
+The right-hand side is the variant's compiled ``<variant>_dynamics`` library (Eq. 10 with its
+Jacobian and forward derivatives, loaded by ``casadi.external``); CVODES integrates it and its
+sensitivities, whose derivative of the end state with respect to the start state over one
+period is the monodromy matrix of the cycle. ``F_ext`` is an external vertical force on the
+mass, zero except during an impulse perturbation.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -20,6 +21,10 @@ from .floquet import FloquetResult, IntegrationError
 from .trajectories import cycle_duration
 
 _PAD = 3  # samples wrapped around each end of a periodic activation grid
+#: CVODES tolerances: far below the spline's own error, so the kernel decides the result
+_TOLERANCES = {"abstol": 1e-10, "reltol": 1e-10}
+#: a cycle's wrap-around step may be this many times its largest interior step
+PERIODIC_JUMP = 3.0
 
 
 @dataclass(frozen=True)
@@ -29,14 +34,29 @@ class Simulation:
     V: np.ndarray
 
 
-class _Dynamics:
-    """The CasADi ODE of one model with interpolated activations."""
+def check_periodic(name: str, a: np.ndarray) -> None:
+    """Samples of one cycle without its end point: the step from the last sample back to the
+    first must look like the steps inside the cycle, or the data are not periodic."""
+    steps = np.abs(np.diff(a))
+    jump = abs(a[0] - a[-1])
+    scale = max(float(steps.max(initial=0.0)), 1e-12 * max(1.0, float(np.abs(a).max())))
+    if jump > PERIODIC_JUMP * scale:
+        raise InputError(f"{name} is not periodic: it jumps by {jump:.3g} from its last sample "
+                         f"back to its first, against at most {steps.max(initial=0):.3g} "
+                         "between neighbours; pass one whole cycle without its end point, "
+                         "or periodic=False")
 
-    def __init__(self, model, t, Ee, Ef, periodic: bool):
-        import casadi as ca
 
+class Activations:
+    """Ee(t), Ef(t) through samples on a grid: cubic B-splines, repeated with the grid's
+    period (``cycle_duration``) when ``periodic``."""
+
+    def __init__(self, t, Ee, Ef, periodic: bool = True):
         arrays = {"t": t, "Ee": Ee, "Ef": Ef}
-        t, Ee, Ef = (np.asarray(a, dtype=float) for a in arrays.values())
+        try:
+            t, Ee, Ef = (np.asarray(a, dtype=float) for a in arrays.values())
+        except (TypeError, ValueError):
+            raise InputError("t, Ee and Ef must be 1-D arrays of numbers") from None
         for name, a in zip(arrays, (t, Ee, Ef)):
             if a.ndim != 1 or a.size != t.size or not np.isfinite(a).all():
                 raise InputError(f"{name} must be a finite 1-D array of the length of t")
@@ -46,68 +66,175 @@ class _Dynamics:
             if a.min() < 0 or a.max() > 1:
                 i = int(np.argmax((a < 0) | (a > 1)))
                 raise InputError(f"{name}[{i}] = {a[i]:g} is outside [0, 1]")
-        self.period = cycle_duration(t) if periodic else None
-        if periodic:  # wrap a few samples around both ends so the spline is periodic
-            grid = np.r_[t[-_PAD:] - self.period, t, t[:_PAD] + self.period]
-            Ee, Ef = (np.r_[a[-_PAD:], a, a[:_PAD]] for a in (Ee, Ef))
-        else:
-            grid = t
+        if periodic:
+            check_periodic("Ee", Ee)
+            check_periodic("Ef", Ef)
+        self.t, self.Ee, self.Ef, self.periodic = t, Ee, Ef, periodic
         self.t0 = float(t[0])
-        sample = ca.Function.deserialize(
-            _backend.artefacts().bytes(f"{model.variant}_sample.casadi").decode())
-        outputs = model._meta["sample"]["outputs"]
-        x, time = ca.MX.sym("x", 2), ca.MX.sym("t")
-        tau = self.t0 + ca.fmod(time - self.t0, self.period) if periodic else time
-        Ee_t = ca.interpolant("Ee", "bspline", [grid], Ee)(tau)
-        Ef_t = ca.interpolant("Ef", "bspline", [grid], Ef)(tau)
-        out = sample(ca.vertcat(x[0], x[1], 0, Ee_t, Ef_t, 1), model._vector, model._derived)
-        p = model.params
-        self.dae = {"x": x, "t": time,
-                    "ode": ca.vertcat(x[1], out[outputs.index("FG_model")] / p["m"] - p["g"])}
-        self.model = model
+        self.period = cycle_duration(t) if periodic else None
 
-    def integrator(self, t0: float, t_out: np.ndarray):
+    @property
+    def grid(self) -> np.ndarray:
+        if not self.periodic:
+            return self.t
+        # wrap a few samples around both ends so the spline is periodic
+        return np.r_[self.t[-_PAD:] - self.period, self.t, self.t[:_PAD] + self.period]
+
+    def wrap(self, values):
+        """Sample values on ``t`` -> values on ``grid`` (NumPy or CasADi column)."""
+        if not self.periodic:
+            return values
+        if isinstance(values, np.ndarray):
+            return np.r_[values[-_PAD:], values, values[:_PAD]]
         import casadi as ca
-        return ca.integrator("kneestab_sim", "cvodes", self.dae, float(t0), t_out,
-                             {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000,
-                              "fsens_err_con": True})
+        n = values.numel()
+        return ca.vertcat(values[n - _PAD:], values, values[:_PAD])
+
+    def at(self, time, Ee=None, Ef=None):
+        """(Ee, Ef) at CasADi time ``time``; ``Ee``/``Ef`` replace the sample values (CasADi
+        symbols allowed: the splines are linear in them)."""
+        import casadi as ca
+        tau = self.t0 + ca.fmod(time - self.t0, self.period) if self.periodic else time
+        out = []
+        for name, given, values in (("Ee", Ee, self.Ee), ("Ef", Ef, self.Ef)):
+            if given is None:
+                out.append(ca.interpolant(name, "bspline", [self.grid], self.wrap(values))(tau))
+            else:
+                spline = ca.interpolant(name, "bspline", [self.grid], 1)
+                out.append(spline(tau, self.wrap(given)))
+        return out
+
+
+def equation_of_motion(model, x, time, activations: Activations, F_ext=0.0, *,
+                       Ee=None, Ef=None, params=None, compiled: bool = True):
+    """dx/dt of Eq. 10 as a CasADi expression.
+
+    ``params`` (a CasADi column of the model's parameter vector) makes the parameters symbolic,
+    for derivatives with respect to them; the derived quantities then come from the prepare
+    kernel. ``compiled=False`` uses the ``.casadi`` form, which CasADi differentiates to any
+    order (the compiled library carries the derivatives simulation and sensitivities need).
+    """
+    import casadi as ca
+    name = model._meta["dynamics"]["function"]
+    art = _backend.artefacts()
+    if compiled and params is None:
+        f = _backend.dynamics_for(model.variant)
+    else:
+        f = ca.Function.deserialize(art.bytes(f"{name}.casadi").decode())
+    if params is None:
+        p, d = model._vector, model._derived
+    else:
+        prep = model._meta["prepare"]
+        prepare = ca.Function.deserialize(art.bytes(f"{prep['function']}.casadi").decode())
+        p, d = params, prepare(params)[:len(prep["derived"])]
+    Ee_t, Ef_t = activations.at(time, Ee, Ef)
+    return f(x, ca.vertcat(Ee_t, Ef_t, F_ext), p, d)
+
+
+class _Segments:
+    """One CVODES integrator over a fixed relative grid, reused from any start time: the
+    DAE's time is t_start + s with t_start a parameter, and F_ext the other parameter."""
+
+    def __init__(self, model, activations: Activations, grid: np.ndarray):
+        import casadi as ca
+        x, s, par = ca.MX.sym("x", 2), ca.MX.sym("s"), ca.MX.sym("p", 2)
+        ode = equation_of_motion(model, x, par[0] + s, activations, par[1])
+        self.grid = grid
+        self.integrator = ca.integrator("kneestab_segment", "cvodes",
+                                        {"x": x, "t": s, "p": par, "ode": ode}, 0.0, grid,
+                                        {**_TOLERANCES, "max_num_steps": 100000})
+
+    def run(self, start: float, x0: np.ndarray, F_ext: float = 0.0) -> np.ndarray:
+        """States (2, len(grid)) after start + grid; raises IntegrationError."""
+        try:
+            xf = self.integrator(x0=x0, p=[start, F_ext])["xf"].full()
+        except RuntimeError as exc:
+            raise IntegrationError(f"CVODES failed after t = {start:.4g} s: "
+                                   f"{str(exc).splitlines()[-1]}") from None
+        if not np.isfinite(xf).all():
+            raise IntegrationError(f"the simulation produced non-finite states after "
+                                   f"t = {start:.4g} s")
+        return xf
+
+
+def _state(x0) -> np.ndarray:
+    try:
+        x0 = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"x0 must be two finite numbers (X, V), got {x0!r}") from None
+    if x0.shape != (2,) or not np.isfinite(x0).all():
+        raise InputError(f"x0 must be two finite numbers (X, V), got {x0!r}")
+    return x0
+
+
+def _positive(name: str, value) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{name} must be finite and > 0, got {value}")
+    return value
 
 
 def simulate(model, t, Ee, Ef, x0, duration: float, *, periodic: bool = True,
              samples: int = 400, t0: float | None = None) -> Simulation:
     """Simulate Eq. 10 from ``x0 = (X, V)`` for ``duration`` seconds with the activations
-    ``Ee``, ``Ef`` given on the grid ``t`` (periodic repetition when ``periodic``)."""
-    if not (math.isfinite(duration) and duration > 0):
-        raise InputError(f"duration must be finite and > 0, got {duration}")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape != (2,) or not np.isfinite(x0).all():
-        raise InputError(f"x0 must be two finite numbers (X, V), got {x0!r}")
-    dyn = _Dynamics(model, t, Ee, Ef, periodic)
-    start = dyn.t0 if t0 is None else float(t0)
-    t_out = start + np.linspace(0, duration, samples + 1)[1:]
-    try:
-        xf = dyn.integrator(start, t_out)(x0=x0)["xf"].full()
-    except RuntimeError as exc:
-        raise IntegrationError(f"the simulation failed (did X leave the knee's range "
-                               f"{model.valid_range}?): {str(exc).splitlines()[-1]}") from None
-    if not np.isfinite(xf).all():
-        raise IntegrationError("the simulation produced non-finite states")
-    return Simulation(np.r_[start, t_out], np.r_[x0[0], xf[0]], np.r_[x0[1], xf[1]])
+    ``Ee``, ``Ef`` given on the grid ``t`` (periodic repetition when ``periodic``); returns
+    ``samples`` + 1 states equally spaced in time, the first one ``x0``."""
+    duration = _positive("duration", duration)
+    x0 = _state(x0)
+    if int(samples) < 1:
+        raise InputError(f"samples must be >= 1, got {samples}")
+    act = Activations(t, Ee, Ef, periodic)
+    start = act.t0 if t0 is None else float(t0)
+    grid = np.linspace(0, duration, int(samples) + 1)[1:]
+    xf = _Segments(model, act, grid).run(start, x0)
+    return Simulation(np.r_[start, start + grid], np.r_[x0[0], xf[0]], np.r_[x0[1], xf[1]])
 
 
-def cycle_floquet(model, t, Ee, Ef, x0) -> FloquetResult:
+@dataclass(frozen=True)
+class CycleFloquet(FloquetResult):
+    """Floquet multipliers of a simulated cycle, with how well the cycle closes."""
+    closure: np.ndarray = field(default_factory=lambda: np.zeros(2))  # x(T) - x0 (m, m/s)
+
+
+#: a cycle whose end state misses its start by more than this fraction of the state's
+#: excursion is not a periodic orbit, and its monodromy matrix decides nothing
+CLOSURE_TOLERANCE = 0.05
+
+
+def cycle_floquet(model, t, Ee, Ef, x0) -> CycleFloquet:
     """Floquet multipliers of the periodic motion from ``x0`` with periodic activations:
-    the monodromy matrix d x(T)/d x0 from CVODES forward sensitivities."""
-    x0 = np.asarray(x0, dtype=float)
-    dyn = _Dynamics(model, t, Ee, Ef, periodic=True)
-    end = dyn.integrator(dyn.t0, np.array([dyn.t0 + dyn.period]))
-    jac = end.factory("monodromy", ["x0"], ["jac:xf:x0"])
+    the monodromy matrix d x(T)/d x0 from CVODES forward sensitivities.
+
+    Raises ``InputError`` if the simulated motion does not close after one period (then it
+    is not a periodic orbit) and ``IntegrationError`` if CVODES fails.
+    """
+    import casadi as ca
+    x0 = _state(x0)
+    act = Activations(t, Ee, Ef, periodic=True)
+    x, time = ca.MX.sym("x", 2), ca.MX.sym("t")
+    dae = {"x": x, "t": time, "ode": equation_of_motion(model, x, time, act)}
+    grid = act.t0 + act.period * np.arange(1, 65) / 64
+    end = ca.integrator("kneestab_cycle", "cvodes", dae, act.t0, grid,
+                        {**_TOLERANCES, "max_num_steps": 100000, "fsens_err_con": True})
+    jac = end.factory("monodromy", ["x0"], ["xf", "jac:xf:x0"])
     try:
-        phi = np.asarray(jac(x0=x0)["jac_xf_x0"].full(), dtype=float)
+        out = jac(x0=x0)
     except RuntimeError as exc:
         raise IntegrationError(f"integrating the sensitivities failed: "
                                f"{str(exc).splitlines()[-1]}") from None
-    if not np.isfinite(phi).all():
+    path = out["xf"].full()
+    phi = np.asarray(out["jac_xf_x0"].full(), dtype=float)[-2:, :]
+    if not (np.isfinite(phi).all() and np.isfinite(path).all()):
         raise IntegrationError("the monodromy matrix is not finite")
+    closure = path[:, -1] - x0
+    excursion = np.ptp(np.c_[x0, path], axis=1)
+    if np.any(np.abs(closure) > CLOSURE_TOLERANCE * np.maximum(excursion, 1e-9)):
+        raise InputError(f"the motion from x0 does not return after one period (X misses by "
+                         f"{closure[0]:.3g} m, V by {closure[1]:.3g} m/s): not a periodic "
+                         "orbit, so no Floquet verdict; start on the cycle (x0 from the "
+                         "trajectory) with activations that reproduce it")
     mu = np.linalg.eigvals(phi)
-    return FloquetResult(mu[np.argsort(-np.abs(mu))], phi, dyn.period)
+    return CycleFloquet(mu[np.argsort(-np.abs(mu))], phi, act.period, closure)

@@ -32,25 +32,20 @@ def test_unperturbed_simulation_reproduces_the_trajectory(cycle):
 
 def test_monodromy_equals_finite_differences_of_end_states(cycle):
     """d x(T)/d x0 from CVODES sensitivities equals central differences of simulated end
-    states, within the differences' own error (estimated from two step sizes: the right-hand
-    side has slope kinks at the force-length corners, so the differences are only O(h))."""
+    states. The step h = 3e-5 balances the differences' truncation error (~h^2: about 1e-3
+    at h = 1e-4) against the end states' integration noise (~1e-8 / h)."""
     m, t, X, V, Ee, Ef = cycle
     T = t[-1] + (t[1] - t[0])
     flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
-
-    def differences(h):
-        cols = []
-        for dx in (np.array([h, 0.0]), np.array([0.0, h])):
-            up = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) + dx, T, samples=1)
-            dn = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) - dx, T, samples=1)
-            cols.append((np.r_[up.X[-1], up.V[-1]] - np.r_[dn.X[-1], dn.V[-1]]) / (2 * h))
-        return np.array(cols).T
-
-    fine, coarse = differences(1e-5), differences(4e-5)
-    error = np.abs(fine - coarse)
-    assert np.all(np.abs(flo.monodromy - fine) <= 2 * error + 1e-6 * np.abs(fine).max())
-    assert np.abs(flo.monodromy - fine).max() < 0.01 * np.abs(fine).max()
+    h, cols = 3e-5, []
+    for dx in (np.array([h, 0.0]), np.array([0.0, h])):
+        up = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) + dx, T, samples=1)
+        dn = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) - dx, T, samples=1)
+        cols.append((np.r_[up.X[-1], up.V[-1]] - np.r_[dn.X[-1], dn.V[-1]]) / (2 * h))
+    fd = np.array(cols).T
+    assert np.abs(flo.monodromy - fd).max() < 1e-3 * np.abs(fd).max()
     assert flo.multipliers.size == 2
+    assert np.abs(flo.closure).max() < 1e-4  # the simulated cycle closes
 
 
 def test_cycle_floquet_can_disagree_with_the_frozen_time_verdict(cycle):
