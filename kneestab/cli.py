@@ -71,8 +71,14 @@ def _params(args) -> int:
 def _compare(args) -> int:
     import numpy as np
 
+    from functools import partial
+
     from .compare import compare, write_report
     from .errors import InputError
+    from .sweeps import print_progress
+
+    options = {"dynamics": not args.no_dynamics,
+               "progress": partial(print_progress, label="compare: variant studies")}
 
     if args.trajectory:
         try:
@@ -84,9 +90,9 @@ def _compare(args) -> int:
         if missing:
             raise InputError(f"trajectory {args.trajectory} lacks the column(s) "
                              f"{', '.join(missing)} (header line: t,X,V,FG; SI units)")
-        comparison = compare(data["t"], data["X"], data["V"], data["FG"])
+        comparison = compare(data["t"], data["X"], data["V"], data["FG"], **options)
     else:
-        comparison = compare(samples=args.samples)
+        comparison = compare(samples=args.samples, **options)
     paths = write_report(comparison, args.out)
     print(comparison.headline()["statement"])
     for v in comparison.variants:
@@ -109,7 +115,10 @@ def main(argv=None) -> int:
     cmp.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
     cmp.add_argument("--samples", type=int, default=600,
                      help="samples over one default knee bend (without --trajectory)")
-    cmp.add_argument("--trajectory", help="CSV with a header line t,X,V,FG (SI units)")
+    cmp.add_argument("--trajectory", help="CSV with a header line t,X,V,FG (SI units; one "
+                     "cycle without its end point)")
+    cmp.add_argument("--no-dynamics", action="store_true",
+                     help="skip the Floquet multipliers and perturbation responses")
     cmp.set_defaults(func=_compare)
     demo = sub.add_parser("demo", help="default knee bend with the hinge model")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

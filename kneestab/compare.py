@@ -41,6 +41,7 @@ class VariantComparison:
     result: object
     coactivation: dict = field(default_factory=dict)
     sweeps: dict = field(default_factory=dict)   # name -> sweeps.SweepResult (question d)
+    cycle: object = None                         # cycle.CycleStudy: Floquet, perturbations
 
     @property
     def label(self) -> str:
@@ -113,6 +114,7 @@ class VariantComparison:
             "why_not": self.diagnosis(),
             "coactivation": self.coactivation,
             "sweeps": {name: _sweep_summary(r) for name, r in self.sweeps.items()},
+            "cycle": None if self.cycle is None else self.cycle.summary(),
         }
 
 
@@ -206,14 +208,16 @@ def coactivation_study(model: Model, res, levels) -> dict:
 
 def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
-            sweeps: bool = True, progress=None) -> Comparison:
+            sweeps: bool = True, dynamics: bool = True, progress=None) -> Comparison:
     """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
 
     Without a trajectory the default knee bend is used (``samples`` over one cycle).
     ``params`` overrides parameters wherever a variant has them (e.g. ``m``, ``fiso_e``).
     ``sweeps``: also research question (d), the force-length slopes and plateau width, and
     1-D sweeps of the most uncertain assumed parameters (``kneestab.sweeps``), per variant;
-    ``progress(done, total)`` is told about them.
+    ``dynamics``: also the activation region, the Floquet multipliers of the simulated cycle
+    and its recovery from perturbations (``kneestab.cycle.study``; needs ``t``).
+    ``progress(done, total)`` is told about the sweeps and the dynamics, per variant.
     """
     models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
                                                ("mcr", "bi_geometric")])
@@ -226,6 +230,9 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
         raise InputError("give X, V and FG together (or none for the default knee bend)")
     X = np.asarray(X, dtype=float)
     if t is None:
+        if dynamics:
+            raise InputError("the dynamic study (Floquet multipliers, perturbations) needs the "
+                             "time t of the trajectory; pass t or dynamics=False")
         t = np.arange(X.size, dtype=float)
 
     def run(key):
@@ -236,13 +243,22 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
     from . import sweeps as sw  # lazy: matplotlib-free until a report is written
-    if sweeps:
-        for i, v in enumerate(variants):
+    steps = len(variants) * (int(sweeps) + int(dynamics))
+    done = 0
+    for v in variants:
+        if sweeps:
             v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
                         "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
                         **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
+            done += 1
             if progress:
-                progress(i + 1, len(variants))
+                progress(done, steps)
+        if dynamics:
+            from . import cycle
+            v.cycle = cycle.study(v.model, v.result)
+            done += 1
+            if progress:
+                progress(done, steps)
     checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
     if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
         for v in checks:
@@ -317,6 +333,8 @@ def _markdown(d: dict) -> str:
                 lines.append(f"| {v['label']} | {name} | {lo:.0%}-{hi:.0%} | {best} | "
                              f"{'yes' if sw['any_whole_cycle'] else 'no'} |")
         lines.append("")
+    if any(v["cycle"] for v in d["variants"].values()):
+        lines += _cycle_markdown(d)
     lines += [
               "## (c) How good is the biarticular approximation?", ""]
     for key, v in d["biarticular_approximation_check"].items():
@@ -330,8 +348,52 @@ def _markdown(d: dict) -> str:
                      f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle"
                      f"{spread}.")
     lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
-              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png, sweeps_uncertain_parameters.png.", ""]
+              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png, "
+              "sweeps_uncertain_parameters.png, activation_regions.png, "
+              "floquet_multipliers.png, perturbations.png.", ""]
     return "\n".join(lines)
+
+
+def _cycle_markdown(d: dict) -> list[str]:
+    lines = ["## Is the cycle really stable? Floquet multipliers and perturbations", "",
+             "Activation course simulated: the minimal solution where it is a valid activation, "
+             "elsewhere the nearest activation in [0, 1] that reproduces FG (Eq. 1). The cycle "
+             "is simulated from the trajectory's first state (CVODES, the compiled Eq. 10); "
+             "its Floquet multipliers come from the sensitivities over one period "
+             "(|μ| < 1: asymptotically stable).", "",
+             "| variant | region exists | course = minimal | frozen-time stable | "
+             "Floquet multipliers | verdict | verdicts disagree |",
+             "|---|---:|---:|---:|---|---|:-:|"]
+    for v in d["variants"].values():
+        c = v["cycle"]
+        if c is None:
+            continue
+        flo = c.get("floquet")
+        mus = ("—" if flo is None else
+               ", ".join(f"{complex(a, b):.3g}".strip("()") for a, b in flo["multipliers"]))
+        verdict = ("no verdict: " + c["errors"].get("floquet", c["errors"].get("course", ""))
+                   if flo is None else ("stable" if flo["stable"] else "unstable")
+                   + f" (ρ = {flo['spectral_radius']:.3g})")
+        minimal = c["course_minimal_fraction"]
+        lines.append(f"| {v['label']} | {c['region_fraction']:.0%} | "
+                     f"{'—' if minimal is None else f'{minimal:.0%}'} | "
+                     f"{c['frozen_time_stable_fraction']:.0%} | {mus} | {verdict} | "
+                     f"{'—' if flo is None else ('yes' if c['verdicts_disagree'] else 'no')} |")
+    lines += ["", "Perturbations (deviation d = √(ΔX² + (ΔV/ω)²) from the unperturbed cycle; "
+              "factor per cycle from the peaks after the first cycle; return: d stays below "
+              "5 % of its peak):", "",
+              "| variant | perturbation | peak d (mm) | factor per cycle | returned after | "
+              "note |", "|---|---|---:|---:|---|---|"]
+    for v in d["variants"].values():
+        c = v["cycle"]
+        for p in (c or {}).get("perturbations", []):
+            factor = p["factor_per_cycle"]
+            back = ("no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s")
+            note = p["failure"].split(": ", 1)[-1][:90] if p["failure"] else ""
+            lines.append(f"| {v['label']} | {p['perturbation']} | "
+                         f"{1000 * p['peak_deviation_m']:.3g} | "
+                         f"{'—' if factor != factor else f'{factor:.3g}'} | {back} | {note} |")
+    return lines + [""]
 
 
 def write_report(comparison: Comparison, out) -> dict:
@@ -353,6 +415,11 @@ def write_report(comparison: Comparison, out) -> dict:
         "geometric_functions": plots.geometric_functions_figure([hinge, mcr]),
         "fourbar": plots.fourbar_figure(mcr),
     }
+    if all(v.cycle is not None for v in comparison.variants):
+        studies = {v.label: v.cycle for v in comparison.variants}
+        figures["activation_regions"] = plots.regions_figure(comparison)
+        figures["floquet_multipliers"] = plots.multiplier_figure(studies)
+        figures["perturbations"] = plots.perturbation_figure(studies)
     if all(v.sweeps for v in comparison.variants):
         figures["sweeps_uncertain_parameters"] = plots.uncertain_sweeps_figure(comparison)
     for v in comparison.variants:

@@ -209,3 +209,81 @@ def uncertain_sweeps_figure(comparison):
     axes[-1].legend(fontsize=7)
     fig.suptitle("Sensitivity to the assumed parameters (default knee bend, minimal activations)")
     return fig
+
+
+def multiplier_figure(studies: dict):
+    """Floquet multipliers of each variant's cycle in the complex plane, with the unit
+    circle (inside: the cycle is asymptotically stable). ``studies``: label -> CycleStudy."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 5.5), constrained_layout=True)
+    phi = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8, label="unit circle")
+    radii = [1.0]
+    for (label, s), marker in zip(studies.items(), "osD^v<>"):
+        if s.floquet is None:
+            continue
+        mu = s.floquet.multipliers
+        radii.append(float(np.abs(mu).max()))
+        ax.plot(mu.real, mu.imag, marker, ms=8, mfc="none", mew=1.5,
+                label=f"{label}: ρ = {s.floquet.spectral_radius:.3g}")
+    lim = 1.15 * max(radii)
+    if lim > 3:  # large multipliers: a symmetric log scale keeps the unit circle visible
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.axvline(0, color="0.7", lw=0.5)
+    ax.set_xlabel("Re μ")
+    ax.set_ylabel("Im μ")
+    ax.set_title("Floquet multipliers of the cycle")
+    ax.legend(fontsize=8, loc="lower left")
+    return fig
+
+
+def perturbation_figure(studies: dict):
+    """Deviation from the unperturbed cycle over time after each perturbation, per variant
+    (log scale; a line that ends early left the knee's range)."""
+    plt = _pyplot()
+    n = len(studies)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.6), sharey=True, squeeze=False,
+                             constrained_layout=True)
+    for ax, (label, s) in zip(axes[0], studies.items()):
+        for r in s.responses:
+            d = np.where(r.deviation > 0, r.deviation, np.nan)  # an impulse starts at 0
+            line, = ax.semilogy(r.t, d, lw=1, label=str(r.perturbation))
+            if r.failure is not None:
+                ax.plot(r.t[-1], d[-1], "x", color=line.get_color(), ms=8)
+        ax.set_title(label)
+        ax.set_xlabel("time after the perturbation (s)")
+        ax.grid(True, which="major", lw=0.3)
+    axes[0, 0].set_ylabel("deviation √(ΔX² + (ΔV/ω)²) (m)")
+    axes[0, -1].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Perturbed cycles: decaying lines return; × = left the knee's range")
+    return fig
+
+
+def regions_figure(comparison):
+    """The region of stabilising flexor activations over the cycle, one panel per variant."""
+    from .region import activation_region
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True,
+                             constrained_layout=True)
+    for ax, v in zip(axes.ravel(), comparison.variants):
+        res = v.result
+        region = activation_region(res)
+        ax.fill_between(res.t, region.Ef_low, region.Ef_high, where=region.exists,
+                        color="tab:green", alpha=0.35, step="mid", label="stabilising Ef")
+        ax.plot(res.t, np.where(res.feasible, res.Ef, np.nan), "k-", lw=1,
+                label="minimal solution")
+        ax.set_title(f"{v.label}: region exists over {region.exists.mean():.0%}")
+        ax.set_ylim(-0.02, 1.02)
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("flexor activation Ef (1)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Activation region: Ef (with Ee from Eq. 1) that reproduces FG, keeps both "
+                 "activations in [0, 1] and satisfies Eq. 14 with the stiffness margin")
+    return fig

@@ -23,6 +23,8 @@ from .trajectories import cycle_duration
 _PAD = 3  # samples wrapped around each end of a periodic activation grid
 #: CVODES tolerances: far below the spline's own error, so the kernel decides the result
 _TOLERANCES = {"abstol": 1e-10, "reltol": 1e-10}
+#: failures are reported as IntegrationError, not printed by SUNDIALS and CasADi
+_QUIET = {"show_eval_warnings": False, "disable_internal_warnings": True}
 #: a cycle's wrap-around step may be this many times its largest interior step
 PERIODIC_JUMP = 3.0
 
@@ -139,21 +141,25 @@ class _Segments:
         import casadi as ca
         x, s, par = ca.MX.sym("x", 2), ca.MX.sym("s"), ca.MX.sym("p", 2)
         ode = equation_of_motion(model, x, par[0] + s, activations, par[1])
-        self.grid = grid
+        self.grid, self.range = grid, model.valid_range
         self.integrator = ca.integrator("kneestab_segment", "cvodes",
                                         {"x": x, "t": s, "p": par, "ode": ode}, 0.0, grid,
-                                        {**_TOLERANCES, "max_num_steps": 100000})
+                                        {**_TOLERANCES, **_QUIET, "max_num_steps": 100000})
 
     def run(self, start: float, x0: np.ndarray, F_ext: float = 0.0) -> np.ndarray:
-        """States (2, len(grid)) after start + grid; raises IntegrationError."""
+        """States (2, len(grid)) after start + grid; raises IntegrationError if CVODES fails
+        or X leaves the knee's range (where the model is not defined)."""
         try:
             xf = self.integrator(x0=x0, p=[start, F_ext])["xf"].full()
         except RuntimeError as exc:
-            raise IntegrationError(f"CVODES failed after t = {start:.4g} s: "
-                                   f"{str(exc).splitlines()[-1]}") from None
-        if not np.isfinite(xf).all():
-            raise IntegrationError(f"the simulation produced non-finite states after "
-                                   f"t = {start:.4g} s")
+            raise IntegrationError(f"CVODES failed after t = {start:.4g} s (did X leave the "
+                                   f"knee's range?): {str(exc).splitlines()[-1]}") from None
+        lo, hi = self.range
+        outside = ~((xf[0] >= lo) & (xf[0] <= hi) & np.isfinite(xf).all(axis=0))
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise IntegrationError(f"X = {xf[0, i]:.4g} m left the knee's range [{lo:.4g}, "
+                                   f"{hi:.4g}] m at t = {start + self.grid[i]:.4g} s")
         return xf
 
 
@@ -218,12 +224,13 @@ def cycle_floquet(model, t, Ee, Ef, x0) -> CycleFloquet:
     dae = {"x": x, "t": time, "ode": equation_of_motion(model, x, time, act)}
     grid = act.t0 + act.period * np.arange(1, 65) / 64
     end = ca.integrator("kneestab_cycle", "cvodes", dae, act.t0, grid,
-                        {**_TOLERANCES, "max_num_steps": 100000, "fsens_err_con": True})
+                        {**_TOLERANCES, **_QUIET, "max_num_steps": 100000, "fsens_err_con": True})
     jac = end.factory("monodromy", ["x0"], ["xf", "jac:xf:x0"])
     try:
         out = jac(x0=x0)
     except RuntimeError as exc:
-        raise IntegrationError(f"integrating the sensitivities failed: "
+        raise IntegrationError(f"integrating the sensitivities failed (did X leave the "
+                               f"knee's range?): "
                                f"{str(exc).splitlines()[-1]}") from None
     path = out["xf"].full()
     phi = np.asarray(out["jac_xf_x0"].full(), dtype=float)[-2:, :]

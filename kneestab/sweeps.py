@@ -76,7 +76,7 @@ _PROGRESS_CALLS = 100
 ProgressFn = Callable[[int, int], None]
 
 
-def print_progress(done: int, total: int, file=None) -> None:
+def print_progress(done: int, total: int, file=None, label: str = "sweep") -> None:
     """Default text progress printer for ``progress=``: ``sweep 4000/10000 (40%)`` on one
     line of stderr, rewritten in place, ending the line when ``done == total``.
 
@@ -86,11 +86,13 @@ def print_progress(done: int, total: int, file=None) -> None:
         Parameter sets evaluated so far, and in all.
     file : file-like, optional
         Where to write (default ``sys.stderr``).
+    label : str
+        What is counted (default "sweep").
     """
     file = sys.stderr if file is None else file
     pct = 100.0 * done / total if total else 100.0
     end = "\n" if done >= total else ""
-    print(f"\rsweep {done}/{total} ({pct:.0f}%)", end=end, file=file, flush=True)
+    print(f"\r{label} {done}/{total} ({pct:.0f}%)", end=end, file=file, flush=True)
 
 
 class SweepResult:

@@ -11,6 +11,7 @@ import pytest
 import kneestab
 from kneestab import InputError, ParameterError
 from kneestab.compare import PAPER_VARIANTS, compare, markdown, write_report
+from kneestab.region import activation_region
 
 
 @pytest.fixture(scope="module")
@@ -72,12 +73,39 @@ def test_report_files(comparison, tmp_path):
 
 def test_user_trajectory_and_parameters():
     t, X, V, FG = kneestab.knee_bend(60, amplitude=0.05)
-    c = compare(t, X, V, FG, params={"m": 70.0, "fiso_e": 20000.0}, coactivation=(0.0,))
+    c = compare(t, X, V, FG, params={"m": 70.0, "fiso_e": 20000.0}, coactivation=(0.0,),
+                sweeps=False, dynamics=False)
     assert all(v.model.params["m"] == 70.0 for v in c.variants)
     with pytest.raises(ParameterError, match="not used by any variant: nonsense"):
         compare(t, X, V, FG, params={"nonsense": 1.0})
     with pytest.raises(InputError, match="X, V and FG together"):
         compare(t, X)
+    with pytest.raises(InputError, match="needs the time t"):
+        compare(None, X, V, FG)
+
+
+def test_cycle_section_floquet_and_perturbations(comparison, tmp_path):
+    """Issue 4 §4: per variant the Floquet multipliers beside the frozen-time verdict, the
+    perturbation recoveries and the activation region, in JSON, Markdown and figures."""
+    d = comparison.as_dict()
+    for v, key in zip(comparison.variants, d["variants"]):
+        c = d["variants"][key]["cycle"]
+        assert c["region_fraction"] == pytest.approx(
+            activation_region(v.result).exists.mean())
+        flo = c["floquet"]
+        radius = max(abs(complex(*z)) for z in flo["multipliers"])
+        assert flo["spectral_radius"] == pytest.approx(radius)
+        assert flo["stable"] == (radius < 1)
+        frozen_whole = c["frozen_time_stable_fraction"] == 1.0
+        assert c["verdicts_disagree"] == (frozen_whole != flo["stable"])
+        assert len(c["perturbations"]) == 3
+        for p in c["perturbations"]:
+            assert p["returned"] == (p["time_to_return_s"] is not None)
+    paths = write_report(comparison, tmp_path)
+    md = paths["markdown"].read_text()
+    assert "## Is the cycle really stable?" in md and "Floquet multipliers" in md
+    for name in ("activation_regions", "floquet_multipliers", "perturbations"):
+        assert paths[name].read_bytes()[:4] == b"\x89PNG"
 
 
 def test_compare_command(tmp_path):
@@ -87,6 +115,7 @@ def test_compare_command(tmp_path):
     out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "r"),
                           "--trajectory", str(csv)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
+    assert "compare: variant studies 8/8 (100%)" in out.stderr   # progress is shown
     assert "MCR bi" in out.stdout and (tmp_path / "r" / "compare.md").exists()
     bad = tmp_path / "bad.csv"
     bad.write_text("t,X\n0,0.7\n")
