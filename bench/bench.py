@@ -415,6 +415,54 @@ def run_warm_start(repeats=5) -> dict:
     return best
 
 
+# --- simulation ----------------------------------------------------------------------------
+
+SIMULATION_SCRIPT = r"""
+import json, time
+import numpy as np
+import kneestab
+from kneestab.simulate import cycle_floquet, simulate
+out = {}
+for knee, flexor in (("hinge", "mono"), ("mcr", "bi")):
+    m = kneestab.Model(knee, flexor)
+    t, X, V, FG = kneestab.knee_bend(400)
+    res = m.evaluate(X, V, FG, t=t)
+    Ef = np.full_like(X, 0.05)
+    Ee = (FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+    T = t[-1] + t[1]
+    simulate(m, t, Ee, Ef, (X[0], V[0]), T)                   # warm-up (loads the library)
+    best = {"simulate": 1e9, "floquet": 1e9}
+    for _ in range(5):
+        t0 = time.perf_counter(); simulate(m, t, Ee, Ef, (X[0], V[0]), T)
+        t1 = time.perf_counter(); cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+        t2 = time.perf_counter()
+        best = {"simulate": min(best["simulate"], t1 - t0),
+                "floquet": min(best["floquet"], t2 - t1)}
+    out[f"{knee}_{flexor}"] = {**best, "backend": m.backend}
+print(json.dumps(out))
+"""
+
+
+def run_simulation(rounds: int = 2) -> dict:
+    """One cycle of the default knee bend: ``simulate`` and ``cycle_floquet`` with the
+    compiled dynamics and with the interpreter (.casadi form), in subprocesses, interleaved;
+    best over the rounds of each script's best of 5."""
+    best: dict = {}
+    for _ in range(rounds):
+        for choice in ("compiled", "interpreter"):
+            _, inner = _timed_script(SIMULATION_SCRIPT, child_env(KNEESTAB_BACKEND=choice))
+            for variant, times in inner.items():
+                if times["backend"] != choice:
+                    raise RuntimeError(f"{variant} ran {times['backend']}, not {choice}")
+                mine = best.setdefault((variant, choice), times)
+                for key in ("simulate", "floquet"):
+                    mine[key] = min(mine[key], times[key])
+    for (variant, choice), times in sorted(best.items()):
+        log(f"simulation {variant} {choice}: simulate {times['simulate'] * 1e3:.1f} ms, "
+            f"cycle_floquet {times['floquet'] * 1e3:.1f} ms")
+    return best
+
+
 # --- report --------------------------------------------------------------------------------
 
 def cpu_model() -> str:
@@ -459,7 +507,7 @@ def _met(ok: bool) -> str:
     return "**met**" if ok else "**not met**"
 
 
-def report(contenders, best, memory, derive, cold, warm, sweep, elapsed) -> str:
+def report(contenders, best, memory, derive, cold, warm, sweep, simulation, elapsed) -> str:
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     threads = {n: ks_backend.threads_for(n) for n in SIZES}
     lines = [
@@ -579,6 +627,21 @@ def report(contenders, best, memory, derive, cold, warm, sweep, elapsed) -> str:
         f"{warm['wall']:.3f} | {warm['total']:.3f} (import {warm['import']:.3f}) | target "
         f"< {TARGETS['warm']:g} s: {_met(warm['total'] < TARGETS['warm'])} in-process, "
         f"{_met(warm['wall'] < TARGETS['warm'])} incl. interpreter start-up |",
+        "", "## Simulation of one cycle (400 activation samples, CVODES, tolerances 1e-10)", "",
+        "`simulate` (400 output states) and `cycle_floquet` (with forward sensitivities) on the "
+        "default knee bend with Ef = 0.05 and Ee from Eq. 1; the right-hand side is the compiled "
+        "`<variant>_dynamics` library (`casadi.external`) or, with "
+        "KNEESTAB_BACKEND=interpreter, its `.casadi` form. Best of 5 in each of 2 interleaved "
+        "subprocess rounds.", "",
+        "| variant | simulate, compiled (ms) | interpreter (ms) | ratio | cycle_floquet, "
+        "compiled (ms) | interpreter (ms) | ratio |", "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for variant in sorted({v for v, _ in simulation}):
+        c, i = simulation[(variant, "compiled")], simulation[(variant, "interpreter")]
+        lines.append(f"| {variant} | {c['simulate'] * 1e3:.1f} | {i['simulate'] * 1e3:.1f} | "
+                     f"{i['simulate'] / c['simulate']:.1f}x | {c['floquet'] * 1e3:.1f} | "
+                     f"{i['floquet'] * 1e3:.1f} | {i['floquet'] / c['floquet']:.1f}x |")
+    lines += [
         "", f"Benchmark wall time: {elapsed:.0f} s.", "",
     ]
     return "\n".join(lines)
@@ -615,7 +678,9 @@ def main() -> int:
     cold = run_cold_compile()
     log("warm import + first evaluate ...")
     warm = run_warm_start()
-    text = report(contenders, best, memory, derive, cold, warm, sweep,
+    log("simulation of one cycle, compiled vs interpreted dynamics ...")
+    simulation = run_simulation()
+    text = report(contenders, best, memory, derive, cold, warm, sweep, simulation,
                   time.perf_counter() - t_start)
     print(text)
     atomic_write_text(BENCH / "RESULTS.md", text)

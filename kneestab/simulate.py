@@ -194,6 +194,10 @@ def simulate(model, t, Ee, Ef, x0, duration: float, *, periodic: bool = True,
         raise InputError(f"samples must be >= 1, got {samples}")
     act = Activations(t, Ee, Ef, periodic)
     start = act.t0 if t0 is None else float(t0)
+    if not periodic and not (act.t[0] <= start and start + duration <= act.t[-1]):
+        raise InputError(f"non-periodic activations are given for t in [{act.t[0]:g}, "
+                         f"{act.t[-1]:g}] s; the simulation would run from {start:g} to "
+                         f"{start + duration:g} s")
     grid = np.linspace(0, duration, int(samples) + 1)[1:]
     xf = _Segments(model, act, grid).run(start, x0)
     return Simulation(np.r_[start, start + grid], np.r_[x0[0], xf[0]], np.r_[x0[1], xf[1]])

@@ -74,3 +74,18 @@ def test_bad_input(cycle, change, match):
             args[k] = v
     with pytest.raises(InputError, match=match):
         simulate(m, t, args["Ee"], args["Ef"], args["x0"], args["duration"])
+
+
+def test_non_periodic_activations_cover_the_simulated_time(cycle):
+    m, t, X, V, Ee, Ef = cycle
+    sim = simulate(m, t, Ee, Ef, (X[0], V[0]), duration=0.3, periodic=False, samples=10)
+    assert sim.t[-1] == pytest.approx(0.3)
+    with pytest.raises(InputError, match="would run from 0 to 1"):
+        simulate(m, t, Ee, Ef, (X[0], V[0]), duration=1.0, periodic=False)
+
+
+def test_non_periodic_activations_are_refused_where_a_period_is_needed(cycle):
+    m, t, X, V, Ee, Ef = cycle
+    ramp = np.linspace(0.05, 0.3, Ef.size)
+    with pytest.raises(InputError, match="Ef is not periodic"):
+        cycle_floquet(m, t, Ee, ramp, (X[0], V[0]))
