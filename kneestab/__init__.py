@@ -11,11 +11,15 @@ from .errors import (ArtefactError, BackendWarning, InputError, KernelError, Kne
                      ParameterError, RangeError)
 from .floquet import FloquetResult, IntegrationError, floquet_multipliers
 from .model import FLEXORS, KNEES, Model
+from .perturb import Perturbation, perturbation_response
+from .region import activation_region
 from .result import Result
+from .simulate import cycle_floquet
 from .trajectories import knee_bend
 
 __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLEXORS",
-           "floquet_multipliers", "FloquetResult", "IntegrationError",
+           "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet",
+           "Perturbation", "perturbation_response", "activation_region",
            "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
            "ArtefactError", "BackendWarning"]
 __version__ = "0.1.0"

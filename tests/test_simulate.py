@@ -26,8 +26,8 @@ def test_unperturbed_simulation_reproduces_the_trajectory(cycle):
     m, t, X, V, Ee, Ef = cycle
     sim = simulate(m, t, Ee, Ef, (X[0], V[0]), duration=t[-1] + (t[1] - t[0]), samples=200)
     X_true = 0.76 - 0.09 * np.cos(2 * np.pi * 1.5 * sim.t)
-    # deviations come from the spline of the sampled activations (400 per cycle)
-    assert np.abs(sim.X - X_true).max() < 1e-4
+    # deviations come from the spline of the sampled activations (400 per cycle): 0.5 um
+    assert np.abs(sim.X - X_true).max() < 5e-6
 
 
 def test_monodromy_equals_finite_differences_of_end_states(cycle):
