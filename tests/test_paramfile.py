@@ -1,0 +1,56 @@
+"""Parameter files: TOML and JSON round trips and every malformed case (issue 5, §4)."""
+from __future__ import annotations
+
+import pytest
+
+import kneestab
+from kneestab import ParameterError
+from kneestab.paramfile import read_params, write_params
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_round_trip_and_model_use(tmp_path, suffix):
+    params = {"fiso_e": 17000.0, "vmax_e": 0.75, "pmax_e": 1700.0}
+    path = write_params(tmp_path / f"p{suffix}", params, knee="mcr", flexor="bi",
+                        provenance={"source": "test", "trials": 2})
+    got, model = read_params(path)
+    assert got == params and model == {"knee": "mcr", "flexor": "bi"}
+    m = kneestab.Model(**model, **got)
+    assert m.params["fiso_e"] == 17000.0
+
+
+def test_flat_file_is_accepted(tmp_path):
+    path = tmp_path / "flat.toml"
+    path.write_text("m = 70\nfiso_e = 2e4\n")
+    assert read_params(path) == ({"m": 70.0, "fiso_e": 20000.0}, {})
+
+
+@pytest.mark.parametrize("text,match", [
+    ("fiso = 1\n", "unknown parameter 'fiso'"),
+    ("FISO_E = 1\n", "did you mean 'fiso_e'"),
+    ('m = "heavy"\n', "m must be a finite number"),
+    ("m = nan\n", "m must be a finite number"),
+    ("m = true\n", "m must be a finite number"),
+    ("m = \n", "not valid TOML"),
+    ("[parameters]\nm = 1\n[other]\nx = 1\n", "unknown section"),
+    ('[model]\nknee = "mcr"\nspeed = 1\n', "accepts knee and flexor"),
+])
+def test_malformed_files_name_the_problem(tmp_path, text, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=match):
+        read_params(path)
+
+
+def test_bad_json_missing_file_and_suffix(tmp_path):
+    (tmp_path / "a.json").write_text("{not json")
+    with pytest.raises(ParameterError, match="not valid JSON"):
+        read_params(tmp_path / "a.json")
+    with pytest.raises(ParameterError, match="cannot read parameter file"):
+        read_params(tmp_path / "missing.toml")
+    (tmp_path / "p.yaml").write_text("m: 1")
+    with pytest.raises(ParameterError, match="use a .toml or .json"):
+        read_params(tmp_path / "p.yaml")
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with pytest.raises(ParameterError, match="mapping"):
+        read_params(tmp_path / "list.json")
