@@ -1,0 +1,462 @@
+"""Trial files (issue 5 §2): CSV and C3D round trips, examples, every corrupt-file case."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import kneestab
+from kneestab import InputError, RangeError
+from kneestab.trials import (EmgRecording, KneeBendTrial, LegPressTrial, TrialError,
+                             TrialRangeError, check_range, read_emg_csv, read_knee_bend_c3d,
+                             read_knee_bend_csv, read_leg_press_csv, read_trial, write_csv,
+                             write_emg_csv, write_knee_bend_c3d)
+
+ezc3d = pytest.importorskip("ezc3d")
+
+RATE = 1000.0
+
+
+@pytest.fixture
+def bend():
+    """Two knee bends at 1 kHz (2001 samples) with two EMG channels and metadata."""
+    rng = np.random.default_rng(5)
+    n = 2001
+    t = np.arange(n) / RATE
+    _, X, _, FG = kneestab.knee_bend(n, cycles=n * 1.5 / RATE)
+    emg = {"vastus_lateralis": rng.normal(0, 2e-4, n), "biceps_femoris": rng.normal(0, 5e-5, n)}
+    return KneeBendTrial("s1_bend", t, X, FG, 75.5, emg,
+                         {"subject": "S1", "session": 3, "height": 1.82, "barefoot": True})
+
+
+@pytest.fixture
+def press():
+    t = np.arange(500) / RATE
+    X = 0.62 + 0.2 * (1 - np.cos(np.pi * t / t[-1])) / 2
+    F = 1500 + 300 * np.sin(3 * t)
+    return LegPressTrial("press85", t, X, F, 85.0, math.radians(30.0), "concentric",
+                         {"leg": "both"})
+
+
+# --- CSV round trips --------------------------------------------------------------------------
+def test_knee_bend_csv_round_trip_is_exact(bend, tmp_path):
+    path = write_csv(bend, tmp_path / "bend.csv")
+    back = read_trial(path)
+    assert isinstance(back, KneeBendTrial)
+    assert back.name == bend.name and back.mass == bend.mass
+    assert back.metadata == bend.metadata
+    assert isinstance(back.metadata["session"], int) and isinstance(back.metadata["height"], float)
+    for a, b in ((back.t, bend.t), (back.X, bend.X), (back.FG, bend.FG)):
+        assert np.array_equal(a, b)
+    assert list(back.emg) == list(bend.emg)
+    for m in bend.emg:
+        assert np.array_equal(back.emg[m], bend.emg[m])
+    assert back.source.format == "csv" and back.source.x_from == "leg_extension"
+    assert back.metadata["barefoot"] is True
+    assert back.source.lines[0] == 9  # comment, 6 metadata lines (name, mass, 4), header
+
+
+def test_csv_round_trip_with_precision(bend, tmp_path):
+    back = read_knee_bend_csv(write_csv(bend, tmp_path / "b.csv", precision=6))
+    np.testing.assert_allclose(back.X, bend.X, rtol=5e-6)
+    np.testing.assert_allclose(back.FG, bend.FG, rtol=5e-6)
+    assert not np.array_equal(back.FG, bend.FG)  # really rounded
+
+
+def test_leg_press_csv_round_trip(press, tmp_path):
+    path = write_csv(press, tmp_path / "press.csv")
+    text = path.read_text()
+    assert "# inclination_deg: 30.0" in text and "# kind: concentric" in text
+    back = read_trial(path)
+    assert isinstance(back, LegPressTrial)
+    assert (back.name, back.kind, back.load_mass) == ("press85", "concentric", 85.0)
+    assert back.inclination == pytest.approx(math.radians(30.0), rel=1e-15)
+    assert back.metadata == {"leg": "both"}
+    assert np.array_equal(back.t, press.t) and np.array_equal(back.X, press.X)
+    assert np.array_equal(back.F, press.F)
+    assert read_leg_press_csv(path).kind == "concentric"
+
+
+def test_nested_metadata_is_written_as_dotted_keys(press, tmp_path):
+    press.metadata = {"truth": {"fiso_e": 3000.0, "vmax_e": 1.5}, "seed": 4}
+    back = read_trial(write_csv(press, tmp_path / "p.csv"))
+    assert back.metadata == {"truth.fiso_e": 3000.0, "truth.vmax_e": 1.5, "seed": 4}
+    press.metadata["X_exact"] = press.X
+    with pytest.raises(InputError, match="metadata 'X_exact' .* skip_arrays=True"):
+        write_csv(press, tmp_path / "q.csv")
+    assert "seed" in read_trial(write_csv(press, tmp_path / "q.csv", skip_arrays=True)).metadata
+
+
+def test_emg_recording_round_trip(tmp_path):
+    rng = np.random.default_rng(1)
+    rec = EmgRecording("mvc_vl", np.arange(300) / RATE, {"vl": rng.normal(0, 1e-3, 300)})
+    back = read_emg_csv(write_emg_csv(rec, tmp_path / "mvc.csv"))
+    assert back.name == "mvc_vl" and np.array_equal(back.emg["vl"], rec.emg["vl"])
+    assert back.rate == pytest.approx(RATE)
+
+
+def test_writer_rejects_bad_trials(bend, tmp_path):
+    bad = KneeBendTrial("b", bend.t, bend.X, bend.FG[:-1], 75.0)
+    with pytest.raises(InputError, match="FG has length 2000"):
+        write_csv(bad, tmp_path / "x.csv")
+    nan = KneeBendTrial("b", bend.t, bend.X.copy(), bend.FG, 75.0)
+    nan.X[3] = np.nan
+    with pytest.raises(InputError, match=r"trial 'b': X\[3\] = nan is not finite"):
+        write_csv(nan, tmp_path / "x.csv")
+    with pytest.raises(InputError, match="metadata 'obj' cannot be written .* list is not"):
+        write_csv(KneeBendTrial("b", bend.t, bend.X, bend.FG, 75.0, metadata={"obj": [1]}),
+                  tmp_path / "x.csv")
+    assert not (tmp_path / "x.csv").exists()
+
+
+# --- the README examples ----------------------------------------------------------------------
+KNEE_BEND_EXAMPLE = """\
+# kneestab knee-bend trial
+# name: S1_bends_1
+# mass: 75.2
+# subject: S1
+time,hip_x,hip_z,ankle_x,ankle_z,force_z,emg_vastus_lateralis,emg_biceps_femoris
+0.000,0.112,0.842,0.100,0.080,737.9,0.000012,-0.000004
+0.001,0.112,0.841,0.100,0.080,739.6,-0.000031,0.000007
+0.002,0.113,0.840,0.100,0.080,741.8,0.000025,0.000002
+"""
+
+LEG_PRESS_EXAMPLE = """\
+# kneestab leg-press trial
+# name: press_85kg_1
+# load_mass: 85
+# inclination_deg: 30
+# kind: concentric
+time,leg_extension,force
+0.000,0.6200,1250.0
+0.001,0.6200,1262.5
+0.002,0.6201,1281.0
+"""
+
+
+def test_readme_examples_read(tmp_path):
+    (tmp_path / "bend.csv").write_text(KNEE_BEND_EXAMPLE)
+    (tmp_path / "press.csv").write_text(LEG_PRESS_EXAMPLE)
+    b = read_trial(tmp_path / "bend.csv")
+    assert b.name == "S1_bends_1" and b.mass == 75.2 and b.metadata == {"subject": "S1"}
+    assert b.X == pytest.approx(np.hypot([0.012, 0.012, 0.013], [0.762, 0.761, 0.760]))
+    assert list(b.emg) == ["vastus_lateralis", "biceps_femoris"]
+    assert b.source.x_from == "hip_x, hip_z, ankle_x, ankle_z"
+    p = read_trial(tmp_path / "press.csv")
+    assert p.inclination == pytest.approx(math.pi / 6) and p.load_mass == 85.0
+
+
+def test_extra_columns_are_listed_not_used(tmp_path):
+    text = KNEE_BEND_EXAMPLE.replace("force_z,", "force_z,force_x,").replace(
+        "737.9,", "737.9,1.0,").replace("739.6,", "739.6,2.0,").replace("741.8,", "741.8,3.0,")
+    (tmp_path / "b.csv").write_text(text)
+    assert read_trial(tmp_path / "b.csv").source.ignored_columns == ("force_x",)
+
+
+# --- corrupt CSV ------------------------------------------------------------------------------
+BASE = """\
+# mass: 75
+time,leg_extension,force_z,emg_vl
+0.000,0.70,700.0,0.001
+0.001,0.71,710.0,0.002
+0.002,0.72,720.0,0.003
+0.003,0.73,730.0,0.004
+"""  # data rows are lines 3-6
+
+
+def _edit(line: int, new: str | None) -> str:
+    lines = BASE.splitlines()
+    if new is None:
+        del lines[line - 1]
+    else:
+        lines[line - 1] = new
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text,match,line,column", [
+    (BASE.replace(",force_z", ",force_y"), r"neither a 'force_z' column", 2, None),
+    (BASE.replace("leg_extension", "hip_x,hip_z,ankle_x").replace(",0.70,", ",0,0.7,0,")
+     .replace(",0.71,", ",0,0.71,0,").replace(",0.72,", ",0,0.72,0,")
+     .replace(",0.73,", ",0,0.73,0,"), r"missing marker column 'ankle_z'", 2, "ankle_z"),
+    (BASE.replace("leg_extension", "knee"), r"missing column 'leg_extension'.*columns are: "
+     r"time, knee, force_z, emg_vl", 2, "leg_extension"),
+    (_edit(5, "0.0005,0.72,720.0,0.003"), r"time 0.0005 s does not increase after 0.001 s on "
+     r"line 4", 5, "time"),
+    (_edit(6, "0.002,0.73,730.0,0.004"), r"does not increase", 6, "time"),
+    (_edit(4, "0.001,,710.0,0.002"), r"empty value \(a gap", 4, "leg_extension"),
+    (_edit(5, "0.002,0.72,NaN,0.003"), r"'NaN': NaN \(a gap", 5, "force_z"),
+    (_edit(6, "0.003,0.73,730.0,abc"), r"'abc' is not a number", 6, "emg_vl"),
+    (_edit(4, "0.001,inf,710.0,0.002"), r"not finite", 4, "leg_extension"),
+    (_edit(5, "0.002,0.72,720.0"), r"has 3 fields, but the header \(line 2\) has 4", 5, None),
+    (_edit(5, "# mass: 80"), r"comment line inside the data", 5, None),
+    (_edit(1, "# weight: 75"), r"missing metadata 'mass' \(kg\)", None, None),
+    (_edit(1, "# mass: heavy"), r"metadata 'mass' must be a finite number", 1, None),
+    (_edit(1, "# mass: -75"), r"metadata 'mass' must be > 0 kg", 1, None),
+    (BASE.replace("emg_vl", "force_z"), r"column name appears twice", 2, "force_z"),
+    (BASE.replace("emg_vl", "emg_"), r"EMG column needs a muscle name", 2, "emg_"),
+    ("# mass: 75\n# mass: 76\n" + BASE.split("\n", 1)[1], r"metadata 'mass' given twice", 2,
+     None),
+    ("# mass: 75\ntime,leg_extension,force_z\n", r"header but no data rows", 2, None),
+    ("# mass: 75\ntime,leg_extension,force_z\n0,0.7,700\n", r"only one data row", 3, None),
+    (BASE.replace(",", ";"), r"header is separated by semicolons", 2, None),
+    ("# only comments\n", r"no header row", None, None),
+    ("", r"no header row", None, None),
+])
+def test_corrupt_knee_bend_csv(tmp_path, text, match, line, column):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(TrialError, match=match) as info:
+        read_trial(path)
+    err = info.value
+    assert err.file == str(path) and str(path) in str(err)
+    assert err.line == line and err.column == column
+    if line is not None:
+        assert f"line {line}" in str(err)
+    if column is not None:
+        assert repr(column) in str(err)
+    assert isinstance(err, InputError) and isinstance(err, ValueError)
+
+
+def test_leg_extension_in_mm_is_rejected_with_its_line(tmp_path):
+    path = tmp_path / "mm.csv"
+    path.write_text(BASE.replace("0.72,720.0", "720.0,720.0"))
+    with pytest.raises(TrialRangeError, match=r"line 5, column 'leg_extension': leg extension "
+                       r"X = 720 m .* in mm instead of m\?") as info:
+        read_trial(path)
+    assert isinstance(info.value, RangeError)
+
+
+LEG = LEG_PRESS_EXAMPLE
+
+
+@pytest.mark.parametrize("text,match,line", [
+    (LEG.replace("# kind: concentric\n", ""), r"missing metadata 'kind'", None),
+    (LEG.replace("kind: concentric", "kind: eccentric"),
+     r"'kind' must be concentric or isometric, got 'eccentric'", 5),
+    (LEG.replace("# load_mass: 85\n", ""), r"missing metadata 'load_mass'", None),
+    (LEG.replace("# inclination_deg: 30\n", ""), r"missing metadata 'inclination_deg'", None),
+    (LEG.replace("inclination_deg: 30", "inclination_deg: 120"),
+     r"'inclination_deg' must lie in \[-90, 90\] degrees, got 120", 4),
+    (LEG.replace("leg_extension", "x"), r"missing column 'leg_extension'", 6),
+    (LEG.replace("0.001,0.6200,1262.5", "0.001,0.6200,"), r"empty value", 8),
+])
+def test_corrupt_leg_press_csv(tmp_path, text, match, line):
+    path = tmp_path / "press.csv"
+    path.write_text(text)
+    with pytest.raises(TrialError, match=match) as info:
+        read_trial(path)
+    assert info.value.line == line and str(path) in str(info.value)
+
+
+def test_dispatch_and_unreadable_files(tmp_path):
+    both = tmp_path / "both.csv"
+    both.write_text(BASE.replace("emg_vl", "force"))
+    with pytest.raises(TrialError, match="both 'force_z' .* and 'force'"):
+        read_trial(both)
+    with pytest.raises(InputError, match=r"option\(s\) hip apply to C3D files only"):
+        read_trial(both, hip="RHIP")
+    with pytest.raises(TrialError, match=r"unknown trial format '.txt'"):
+        read_trial(tmp_path / "trial.txt")
+    with pytest.raises(TrialError, match=r"missing\.csv: no such file"):
+        read_trial(tmp_path / "missing.csv")
+    with pytest.raises(TrialError, match="is a directory"):
+        read_knee_bend_csv(tmp_path)
+    binary = tmp_path / "binary.csv"
+    binary.write_bytes(b"\xff\xfe\x00\x81time")
+    with pytest.raises(TrialError, match="not a UTF-8 text file"):
+        read_trial(binary)
+    with pytest.raises(TrialError, match="no 'emg_<muscle>' column"):
+        read_emg_csv(_write(tmp_path / "e.csv", "time,x\n0,1\n1,2\n"))
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+# --- range against the model ------------------------------------------------------------------
+def test_check_range_names_line_and_value(model, tmp_path):
+    lo, hi = model.valid_range
+    path = _write(tmp_path / "far.csv", BASE.replace("0.72,720.0", f"{hi + 0.01:.3f},720.0"))
+    read_trial(path)  # plausible in metres: only the model's range rejects it
+    with pytest.raises(TrialRangeError, match=rf"line 5, column 'leg_extension': X = "
+                       rf"{hi + 0.01:g} m .* outside the hinge knee's valid range .* more "
+                       r"extended than the knee geometry allows") as info:
+        read_trial(path, model=model)
+    assert info.value.line == 5
+
+
+def test_check_range_suggests_mm(model, bend):
+    mm = KneeBendTrial("mm", bend.t, bend.X * 1000, bend.FG, 75.0)
+    with pytest.raises(RangeError, match=r"trial 'mm', sample 0: X = 670 m .* in mm instead of m"):
+        check_range(mm, model)
+    cm = KneeBendTrial("cm", bend.t, bend.X * 100, bend.FG, 75.0)
+    with pytest.raises(RangeError, match=r"X = 67 m .* in cm instead of m"):
+        check_range(cm, model)
+    check_range(bend, model)  # in range: no error
+
+
+# --- C3D ----------------------------------------------------------------------------------------
+def test_c3d_round_trip_force_platform(bend, tmp_path):
+    path = write_knee_bend_c3d(bend, tmp_path / "bend.c3d", point_rate=200.0)
+    back = read_trial(path)
+    n = bend.t.size  # 2001 = 400 frames x 5 + 1: lossless length
+    assert back.t.size == n and back.name == bend.name and back.mass == bend.mass
+    assert back.metadata == bend.metadata
+    np.testing.assert_allclose(back.t, bend.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back.X, bend.X, rtol=1e-7, atol=0)      # float32, mm
+    np.testing.assert_allclose(back.FG, bend.FG, rtol=1e-6, atol=0)
+    for m in bend.emg:
+        np.testing.assert_allclose(back.emg[m], bend.emg[m], rtol=1e-6, atol=1e-12)
+    assert back.source.details["force_sign"] == -1.0  # Fz1 is the force on the plate
+    assert back.source.details["force"].startswith("force platform 1")
+    pts = read_trial(path, rate="points")
+    assert pts.t.size == 401
+    np.testing.assert_allclose(pts.X, bend.X[::5], rtol=1e-7)
+
+
+def test_c3d_round_trip_analog_force(bend, tmp_path):
+    path = write_knee_bend_c3d(bend, tmp_path / "a.c3d", point_rate=100.0, force="Fz",
+                               hip="RHIP", ankle="RANK")
+    back = read_knee_bend_c3d(path)  # auto: no platform -> analog 'Fz'; RHIP/RANK defaults
+    assert back.source.details == {**back.source.details, "hip": "RHIP", "ankle": "RANK",
+                                   "force": "analog 'Fz'", "force_sign": 1.0}
+    np.testing.assert_allclose(back.FG, bend.FG, rtol=1e-6)
+    assert set(back.emg) == set(bend.emg)
+    with pytest.raises(TrialError, match="has no force platform .* analog labels: 'Fz', "
+                       "'EMG_vastus_lateralis'"):
+        read_knee_bend_c3d(path, force="platform")
+
+
+def _raw_c3d(path, *, labels=("Subj:RHIP", "Subj:RANK"), units="mm", point_rate=100.0,
+             ratio=10, n=300, analog=("Force.Fz1", "EMG VL", "EMG-BF"),
+             analog_units=("kN", "mV", "V"), gap=None, mass=70.0, scale=1.0):
+    """A C3D built directly with ezc3d (not through kneestab's writer): the hip sways
+    horizontally and sits off the ankle mediolaterally; force in kN, EMG in mV and V."""
+    t = np.arange(n) / point_rate
+    X = 0.78 - 0.08 * np.cos(2 * np.pi * 1.5 * t)
+    dx = 0.05 * np.sin(2 * np.pi * 1.5 * t)                  # sagittal offset, m
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = np.array([point_rate])
+    c["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
+    c["parameters"]["POINT"]["UNITS"]["value"] = [units]
+    pts = np.zeros((4, len(labels), n))
+    pts[3] = 1
+    s = 1000.0 * scale                                         # m -> file units
+    pts[0, 0] = (0.2 + dx) * s
+    pts[1, 0] = 0.3 * s                                        # mediolateral: ignored
+    pts[2, 0] = (0.08 + np.sqrt(X ** 2 - dx ** 2)) * s
+    pts[0, 1], pts[1, 1], pts[2, 1] = 0.2 * s, 0.1 * s, 0.08 * s
+    if gap is not None:
+        pts[:3, 0, gap] = np.nan
+    c["data"]["points"] = pts
+    ta = np.arange(n * ratio) / (point_rate * ratio)
+    rng = np.random.default_rng(3)
+    chans = {"Force.Fz1": 0.7 + 0.1 * np.sin(ta), "EMG VL": rng.normal(0, 0.2, ta.size),
+             "EMG-BF": rng.normal(0, 1e-4, ta.size), "Fz": 700 + 0 * ta}
+    c["parameters"]["ANALOG"]["RATE"]["value"] = np.array([point_rate * ratio])
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = list(analog)
+    c["parameters"]["ANALOG"]["UNITS"]["value"] = list(analog_units)
+    c["data"]["analogs"] = np.array([[chans.get(a, chans["EMG-BF"]) for a in analog]])
+    if mass is not None:
+        c.add_parameter("SUBJECT", "MASS", [mass])
+    c.write(str(path))
+    return t, X, ta, chans
+
+
+def test_c3d_built_with_ezc3d(tmp_path):
+    path = tmp_path / "raw.c3d"
+    t, X, ta, chans = _raw_c3d(path)
+    trial = read_trial(path, hip="RHIP", ankle="subj:rank", force="Force.Fz1")
+    n = (t.size - 1) * 10 + 1
+    np.testing.assert_allclose(trial.t, ta[:n], atol=1e-12)
+    np.testing.assert_allclose(trial.X[::10], X, rtol=1e-6)   # mm -> m, sagittal x-z distance
+    X_fine = 0.78 - 0.08 * np.cos(2 * np.pi * 1.5 * trial.t)  # cubic spline between frames
+    np.testing.assert_allclose(trial.X, X_fine, atol=2e-5)
+    np.testing.assert_allclose(trial.FG, 1000 * chans["Force.Fz1"][:n], rtol=1e-6)   # kN -> N
+    assert set(trial.emg) == {"VL", "BF"}
+    np.testing.assert_allclose(trial.emg["VL"], 1e-3 * chans["EMG VL"][:n], rtol=1e-6)
+    assert trial.mass == 70.0 and trial.name == "raw"
+    chosen = read_trial(path, hip="RHIP", ankle="RANK", force="Force.Fz1", emg={"vl": "EMG VL"},
+                        mass=80.0)
+    assert list(chosen.emg) == ["vl"] and chosen.mass == 80.0
+    assert read_trial(path, hip="RHIP", ankle="RANK", force="Force.Fz1", emg=None).emg == {}
+
+
+@pytest.mark.parametrize("build,options,error,match", [
+    ({}, dict(hip="LHIP"), TrialError, r"label 'LHIP': unknown hip label \(option hip\); labels "
+     r"in the file: 'Subj:RHIP', 'Subj:RANK'"),
+    ({}, dict(force="Fz9"), TrialError, r"label 'Fz9': unknown force analog label .* "
+     r"'Force.Fz1', 'EMG VL', 'EMG-BF'"),
+    ({}, dict(force="Force.Fz1", emg={"vl": "EMG_VASTUS"}), TrialError,
+     r"label 'EMG_VASTUS': unknown EMG analog label"),
+    (dict(analog=("EMG VL", "EMG-BF"), analog_units=("mV", "V")), {}, TrialError,
+     r"no force platform and no analog channel labelled Fz, .*; give the vertical force as "
+     r"force=<analog label>; analog labels: 'EMG VL', 'EMG-BF'"),
+    (dict(labels=("LHIP", "RHIP", "RANK")), dict(force="Force.Fz1"), TrialError,
+     r"several hip markers match the default labels \(LHIP, RHIP\); choose one with hip="),
+    (dict(labels=("GT", "MAL")), dict(force="Force.Fz1"), TrialError,
+     r"no hip marker found by the default labels .* labels in the file: 'GT', 'MAL'"),
+    (dict(gap=slice(40, 43)), dict(force="Force.Fz1"), TrialError,
+     r"frame 41, label 'Subj:RHIP': marker data missing \(NaN\) for 3 frames \(frames 41-43\)"),
+    (dict(mass=None), dict(force="Force.Fz1"), TrialError,
+     r"missing metadata 'mass' \(kg\): the file has no SUBJECT:MASS; give mass="),
+    (dict(units="furlong"), dict(force="Force.Fz1"), TrialError,
+     r"POINT unit 'furlong' is not supported"),
+    (dict(units="m"), dict(force="Force.Fz1"), TrialRangeError,
+     r"frame 1, label 'Subj:RHIP-Subj:RANK': leg extension X = 700 m \(from markers "
+     r"Subj:RHIP-Subj:RANK\) .* in mm instead of m\?"),
+    (dict(analog_units=("V", "mV", "V")), dict(force="Force.Fz1"), TrialError,
+     r"label 'Force.Fz1': force unit 'V' is not supported"),
+    (dict(analog=("Fz", "EMG", "EMG-BF"), analog_units=("N", "V", "V")), {}, TrialError,
+     r"label 'EMG': EMG label has no muscle name after the prefix 'EMG'"),
+])
+def test_corrupt_c3d(tmp_path, build, options, error, match):
+    path = tmp_path / "raw.c3d"
+    _raw_c3d(path, **build)
+    with pytest.raises(error, match=match) as info:
+        read_trial(path, **options)
+    assert str(path) in str(info.value)
+
+
+def test_c3d_range_error_names_frame(model, tmp_path):
+    path = tmp_path / "raw.c3d"
+    _raw_c3d(path, scale=1.12)  # hip higher: X up to about 0.96 m, beyond the hinge range
+    with pytest.raises(TrialRangeError, match=r"frame \d+, label 'Subj:RHIP-Subj:RANK': X = .* "
+                       r"outside the hinge knee's valid range") as info:
+        read_trial(path, force="Force.Fz1", model=model)
+    assert info.value.frame > 1
+
+
+def test_unreadable_c3d_is_a_trial_error_without_library_traceback(bend, tmp_path):
+    junk = tmp_path / "junk.c3d"
+    junk.write_bytes(np.random.default_rng(0).bytes(3000))
+    with pytest.raises(TrialError, match=r"junk\.c3d: is not a readable C3D file") as info:
+        read_trial(junk)
+    assert info.value.__cause__ is None and info.value.__suppress_context__
+    good = write_knee_bend_c3d(bend, tmp_path / "good.c3d")
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(good.read_bytes()[:1500])
+    with pytest.raises(TrialError, match=r"cut\.c3d: is not a readable C3D file"):
+        read_trial(cut)
+    with pytest.raises(TrialError, match=r"nothere\.c3d: no such file"):
+        read_trial(tmp_path / "nothere.c3d")
+
+
+def test_c3d_writer_needs_whole_rate_ratio(bend, tmp_path):
+    with pytest.raises(InputError, match="whole multiple of point_rate=300"):
+        write_knee_bend_c3d(bend, tmp_path / "x.c3d", point_rate=300.0)
+    assert not (tmp_path / "x.c3d").exists()
+
+
+def test_c3d_keeps_a_time_offset_and_drops_only_the_unframed_tail(bend, tmp_path):
+    n = 1003  # (n - 1) is not a multiple of 5: the last 2 samples lie beyond the last frame
+    late = KneeBendTrial("late", 1.0 + bend.t[:n], bend.X[:n], bend.FG[:n], 70.0)
+    path = write_knee_bend_c3d(late, tmp_path / "late.c3d")
+    back = read_trial(path, force_sign=1)
+    assert back.t.size == 1001 and back.t[0] == 1.0
+    np.testing.assert_allclose(back.t, late.t[:1001], atol=1e-12)
+    assert np.all(back.FG < 0)              # the plate's own sign, as asked
+    np.testing.assert_allclose(-back.FG, late.FG[:1001], rtol=1e-6)
