@@ -1,4 +1,9 @@
-"""Command line: ``kneestab build | params | demo | compare`` (also ``python -m kneestab``)."""
+"""kneestab: can muscles alone stabilise a knee bend? (Wagner & Blickhan 2003)
+
+Subcommands: build, params, demo, compare, analyze, fit, simulate-legpress, derive
+(also ``python -m kneestab``). Errors end with a one-line message and exit status 2;
+``--debug`` shows the traceback.
+"""
 from __future__ import annotations
 
 import argparse
@@ -102,16 +107,112 @@ def _compare(args) -> int:
     return 0
 
 
+def _model_from(args):
+    """The Model of --knee/--flexor/--params (the file's [model] table unless overridden)."""
+    from .model import Model
+    from .paramfile import read_params
+    params, model = read_params(args.params) if args.params else ({}, {})
+    knee = args.knee or model.get("knee", "hinge")
+    flexor = args.flexor or model.get("flexor", "mono")
+    return Model(knee, flexor, **params), bool(args.params and "m" in params)
+
+
+def _mvc_amplitudes(args, muscles) -> dict:
+    from .errors import InputError
+    from .processing import mvc_amplitude
+    from .trials import read_trial
+    out = {}
+    for item in args.mvc or []:
+        muscle, sep, path = item.partition("=")
+        if not sep or not muscle or not path:
+            raise InputError(f"--mvc {item!r}: use --mvc MUSCLE=FILE (e.g. "
+                             "vastus_lateralis=mvc_vl.csv)")
+        rec = read_trial(path) if not path.lower().endswith(".csv") else _emg_csv(path)
+        if muscle not in rec.emg:
+            raise InputError(f"--mvc {item}: {path} has no EMG of {muscle!r} (it has "
+                             f"{', '.join(rec.emg) or 'none'})")
+        interval = args.mvc_interval
+        out[muscle] = mvc_amplitude(rec.emg[muscle], rec.rate, interval, t0=float(rec.t[0]))
+    return out
+
+
+def _emg_csv(path):
+    from .trials import read_emg_csv
+    return read_emg_csv(path)
+
+
+def _interval(text: str):
+    """'1.0,2.0' -> (1.0, 2.0); '0.5' -> 0.5 (the best window of that length)."""
+    try:
+        parts = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give START,STOP or a duration (s)") from None
+    if len(parts) == 1:
+        return parts[0]
+    if len(parts) == 2:
+        return tuple(parts)
+    raise argparse.ArgumentTypeError(f"{text!r}: give START,STOP or a duration (s)")
+
+
+def _analyze(args) -> int:
+    from .analyze import analyze, write_report
+    from .trials import read_trial
+
+    model, mass_in_params = _model_from(args)
+    c3d = {k: v for k, v in (("hip", args.hip), ("ankle", args.ankle), ("force", args.force))
+           if v is not None}
+    trial = read_trial(args.trial, model=model, **c3d)
+    if not hasattr(trial, "FG"):
+        from .errors import InputError
+        raise InputError(f"{args.trial} is a leg-press trial; analyze takes a knee-bend trial "
+                         "(use kneestab fit for leg-press trials)")
+    print(f"analysing {trial.name} ({trial.t.size} samples, {len(trial.emg)} EMG channels) "
+          f"with {model!r} ...", file=sys.stderr, flush=True)
+    result = analyze(trial, model, mvc=_mvc_amplitudes(args, trial.emg),
+                     cutoff_markers=args.cutoff_markers, cutoff_force=args.cutoff_force,
+                     mass_from_params=mass_in_params)
+    paths = write_report(result, args.out)
+    s = result.result.summary()
+    print(f"{trial.name}: stable and feasible {s['fraction_stable_and_feasible']:.1%} of the "
+          f"trial, {len(result.cycles)} cycles, {len(result.warnings)} warning(s)")
+    for a in result.agreements:
+        print(f"  EMG {a.muscle} ({a.group}): r = {a.pearson_r:.2f}, best lag "
+              f"{1000 * a.best_lag:.0f} ms")
+    for w in result.warnings:
+        print(f"  warning: {w}")
+    print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def _derive(args) -> int:
+    import os
+    import subprocess
+    from .errors import KneestabError
+    root = Path(__file__).resolve().parents[1]
+    if not (root / "derivations" / "__main__.py").exists():
+        raise KneestabError("kneestab derive needs a source checkout: derivations/ is not "
+                            "installed with the package")
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    return subprocess.run([sys.executable, "-m", "derivations", *args.out], cwd=root,
+                          env=env).returncode
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="kneestab", description=__doc__)
+    parser = argparse.ArgumentParser(prog="kneestab", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--debug", action="store_true", help="show the traceback on errors")
+    # the same flag after the subcommand; SUPPRESS keeps one given before it
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the traceback on errors")
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("build", help="compile every variant's kernels and dynamics (once, into the cache)").set_defaults(
+    sub.add_parser("build", parents=[common], help="compile every variant's kernels and dynamics (once, into the cache)").set_defaults(
         func=_build)
-    params = sub.add_parser("params", help="table of parameters, defaults, units, sources")
+    params = sub.add_parser("params", parents=[common], help="table of parameters, defaults, units, sources")
     params.add_argument("--knee", default="hinge")
     params.add_argument("--flexor", default="mono")
     params.set_defaults(func=_params)
-    cmp = sub.add_parser("compare", help="the four variants of the paper and why they fail")
+    cmp = sub.add_parser("compare", parents=[common], help="the four variants of the paper and why they fail")
     cmp.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
     cmp.add_argument("--samples", type=int, default=600,
                      help="samples over one default knee bend (without --trajectory)")
@@ -120,16 +221,49 @@ def main(argv=None) -> int:
     cmp.add_argument("--no-dynamics", action="store_true",
                      help="skip the Floquet multipliers and perturbation responses")
     cmp.set_defaults(func=_compare)
-    demo = sub.add_parser("demo", help="default knee bend with the hinge model")
+    demo = sub.add_parser("demo", parents=[common], help="default knee bend with the hinge model")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.add_argument("--samples", type=int, default=600, help="samples over one cycle")
     demo.set_defaults(func=_demo)
+    an = sub.add_parser("analyze", parents=[common],
+                        help="stability and EMG agreement of a measured knee-bend trial",
+                        description="Read a knee-bend trial (CSV or C3D), filter and "
+                        "differentiate it, compute the minimal stabilising activations and "
+                        "eigenvalues (per cycle and mean ± SD), compare them with the EMG, and "
+                        "write analysis.md, analysis.json and figures into --out.")
+    an.add_argument("trial", help="knee-bend trial (.csv or .c3d)")
+    an.add_argument("--knee", choices=("hinge", "mcr"), help="knee model (default: the "
+                    "parameter file's, else hinge)")
+    an.add_argument("--flexor", choices=("mono", "bi", "bi_geometric"),
+                    help="flexor model (default: the parameter file's, else mono)")
+    an.add_argument("--params", help="parameter file (.toml or .json), e.g. from kneestab fit")
+    an.add_argument("--out", default="out/analyze", help="output folder (default out/analyze)")
+    an.add_argument("--hip", help="C3D: hip marker label")
+    an.add_argument("--ankle", help="C3D: ankle marker label")
+    an.add_argument("--force", help="C3D: 'platform' or an analog channel label")
+    an.add_argument("--mvc", action="append", metavar="MUSCLE=FILE",
+                    help="MVC recording of one muscle (repeatable); EMG without one is "
+                    "normalised to its own peak, with a warning")
+    an.add_argument("--mvc-interval", type=_interval, default=1.0,
+                    help="MVC interval START,STOP (s), or a duration: the best window of that "
+                    "length (default 1.0)")
+    an.add_argument("--cutoff-markers", type=float, default=6.0,
+                    help="low-pass cut-off for markers / leg extension (Hz, default 6)")
+    an.add_argument("--cutoff-force", type=float, default=20.0,
+                    help="low-pass cut-off for the force (Hz, default 20)")
+    an.set_defaults(func=_analyze)
+    der = sub.add_parser("derive", parents=[common], help="regenerate generated/ from "
+                         "derivations/ (same as make derive; needs the derive extra)")
+    der.add_argument("out", nargs="*", help="output folder (default: generated/)")
+    der.set_defaults(func=_derive)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
     except Exception as exc:  # a clear one-line message, not a traceback, for users
         from .errors import KneestabError
-        if isinstance(exc, KneestabError):
+        if args.debug:
+            raise
+        if isinstance(exc, (KneestabError, OSError)):
             print(f"kneestab: error: {exc}", file=sys.stderr)
             return 2
         raise
