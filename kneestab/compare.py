@@ -42,6 +42,7 @@ class VariantComparison:
     coactivation: dict = field(default_factory=dict)
     sweeps: dict = field(default_factory=dict)   # name -> sweeps.SweepResult (question d)
     cycle: object = None                         # cycle.CycleStudy: Floquet, perturbations
+    sensitivity: object = None                   # sensitivity.StabilitySensitivity
 
     @property
     def label(self) -> str:
@@ -115,7 +116,18 @@ class VariantComparison:
             "coactivation": self.coactivation,
             "sweeps": {name: _sweep_summary(r) for name, r in self.sweeps.items()},
             "cycle": None if self.cycle is None else self.cycle.summary(),
+            "sensitivity": None if self.sensitivity is None else _sensitivity_summary(
+                self.sensitivity),
         }
+
+
+def _sensitivity_summary(sens, n: int = 6) -> dict:
+    return {"measure": sens.measure, "value": sens.value, "time_s": sens.time,
+            "differentiable": sens.differentiable, "note": sens.note,
+            "gap_to_competitor": sens.competitor_gap,
+            "largest_elasticities": [{"parameter": k, "elasticity": e,
+                                      "derivative": sens.gradient[k]}
+                                     for k, e in sens.ranked(n)]}
 
 
 @dataclass
@@ -216,7 +228,8 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     ``sweeps``: also research question (d), the force-length slopes and plateau width, and
     1-D sweeps of the most uncertain assumed parameters (``kneestab.sweeps``), per variant;
     ``dynamics``: also the activation region, the Floquet multipliers of the simulated cycle
-    and its recovery from perturbations (``kneestab.cycle.study``; needs ``t``).
+    and its recovery from perturbations (``kneestab.cycle.study``; needs ``t``), and the
+    parameter sensitivities of max Re lambda (``kneestab.sensitivity``).
     ``progress(done, total)`` is told about the sweeps and the dynamics, per variant.
     """
     models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
@@ -255,7 +268,9 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
                 progress(done, steps)
         if dynamics:
             from . import cycle
+            from .sensitivity import stability_sensitivities
             v.cycle = cycle.study(v.model, v.result)
+            v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
             done += 1
             if progress:
                 progress(done, steps)
@@ -393,6 +408,19 @@ def _cycle_markdown(d: dict) -> list[str]:
             lines.append(f"| {v['label']} | {p['perturbation']} | "
                          f"{1000 * p['peak_deviation_m']:.3g} | "
                          f"{'—' if factor != factor else f'{factor:.3g}'} | {back} | {note} |")
+    lines += ["", "Parameter sensitivities of the largest real eigenvalue over the cycle (minimal "
+              "activations; CasADi AD through the kernels, derivative of the maximising "
+              "instant): the six largest elasticities (p / |max Re λ| · ∂ max Re λ / ∂p).", "",
+              "| variant | max Re λ (1/s) at t | largest elasticities |", "|---|---|---|"]
+    for v in d["variants"].values():
+        sens = v.get("sensitivity")
+        if sens is None:
+            continue
+        top = ", ".join(f"`{e['parameter']}` {e['elasticity']:+.2f}"
+                        for e in sens["largest_elasticities"])
+        note = "" if sens["differentiable"] else f" (not differentiable: {sens['note']})"
+        lines.append(f"| {v['label']} | {sens['value']:.3g} at {sens['time_s']:.3f} s | "
+                     f"{top}{note} |")
     return lines + [""]
 
 

@@ -50,7 +50,8 @@ import numpy as np
 from . import backend as _backend
 from .errors import InputError, ParameterError
 from .floquet import IntegrationError
-from .simulate import _QUIET, _TOLERANCES, Activations, cycle_floquet, equation_of_motion
+from .simulate import (_QUIET, _TOLERANCES, Activations, _cvodes_status, cycle_floquet,
+                       equation_of_motion)
 
 #: two samples closer than this, relative to the maximum, tie: no derivative of the maximum
 TIE_TOLERANCE = 1e-12
@@ -449,8 +450,8 @@ def floquet_sensitivities(model, t, Ee, Ef, x0, *, parameters=None) -> FloquetSe
         try:
             values = [np.asarray(v.full(), dtype=float) for v in fn(p0)]
         except RuntimeError as exc:
-            raise IntegrationError("integrating the second-order sensitivities failed: "
-                                   f"{str(exc).splitlines()[-1]}") from None
+            raise IntegrationError("integrating the second-order sensitivities failed "
+                                   f"({_cvodes_status(exc)})") from None
         if np.isfinite(values[-1]).all():
             if mode == "forward":
                 notes.append("the adjoint sensitivities were not finite; forward mode used")

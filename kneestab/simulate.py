@@ -152,8 +152,9 @@ class _Segments:
         try:
             xf = self.integrator(x0=x0, p=[start, F_ext])["xf"].full()
         except RuntimeError as exc:
-            raise IntegrationError(f"CVODES failed after t = {start:.4g} s (did X leave the "
-                                   f"knee's range?): {str(exc).splitlines()[-1]}") from None
+            raise IntegrationError(f"CVODES failed after t = {start:.4g} s "
+                                   f"({_cvodes_status(exc)}; did X leave the knee's "
+                                   "range?)") from None
         lo, hi = self.range
         outside = ~((xf[0] >= lo) & (xf[0] <= hi) & np.isfinite(xf).all(axis=0))
         if outside.any():
@@ -161,6 +162,13 @@ class _Segments:
             raise IntegrationError(f"X = {xf[0, i]:.4g} m left the knee's range [{lo:.4g}, "
                                    f"{hi:.4g}] m at t = {start + self.grid[i]:.4g} s")
         return xf
+
+
+def _cvodes_status(exc: Exception) -> str:
+    """CVODES's status name (e.g. CV_TOO_MUCH_WORK) from CasADi's error text."""
+    import re
+    found = re.findall(r'returned "(\w+)"', str(exc))
+    return found[-1] if found else str(exc).strip().splitlines()[-1][-120:]
 
 
 def _state(x0) -> np.ndarray:
@@ -233,9 +241,8 @@ def cycle_floquet(model, t, Ee, Ef, x0) -> CycleFloquet:
     try:
         out = jac(x0=x0)
     except RuntimeError as exc:
-        raise IntegrationError(f"integrating the sensitivities failed (did X leave the "
-                               f"knee's range?): "
-                               f"{str(exc).splitlines()[-1]}") from None
+        raise IntegrationError(f"integrating the sensitivities failed ({_cvodes_status(exc)}; "
+                               "did X leave the knee's range?)") from None
     path = out["xf"].full()
     phi = np.asarray(out["jac_xf_x0"].full(), dtype=float)[-2:, :]
     if not (np.isfinite(phi).all() and np.isfinite(path).all()):
