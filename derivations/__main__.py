@@ -7,6 +7,8 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), LaTeX
   <variant>.tex        the analytical conditions as a LaTeX document
+  legpress_*.casadi    the leg-press identification model (interpreter only)
+  legpress.json        its parameters and kernel outputs
   manifest.json        SHA-256 of derivation sources and artefacts, tool versions
 """
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import latex
+from . import latex, legpress
 from .dynamics import INPUTS as DYNAMICS_INPUTS, STATE, dynamics_function, with_derivatives
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
@@ -120,6 +122,12 @@ def derive(out: Path) -> dict:
             artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
             artefacts[f"{dynamics.name()}.c"] = _c_code(dynamics.name(),
                                                         with_derivatives(dynamics))
+    leg_press = legpress.functions()
+    artefacts[f"{legpress.NAME}.json"] = (json.dumps(
+        {"kernel": legpress.NAME, **legpress.metadata(leg_press)}, indent=1) + "\n").encode()
+    functions += leg_press
+    clock.step(f"leg press: SymPy derivation and CasADi SX "
+               f"({leg_press[1].n_instructions()} instructions for the dynamics)")
     for fn in functions:
         artefacts[f"{fn.name()}.casadi"] = fn.serialize().encode()
     clock.step(f"C code generation and .casadi files ({len(functions)} functions)")

@@ -71,11 +71,14 @@ class Artefacts:
                 raise ArtefactError(f"generated file {self.root / name} does not match its "
                                     "manifest hash (corrupt or edited); run `make derive`")
             self._bytes[name] = data
-        self.variants = {}
+        self.variants, self.kernels = {}, {}   # model variants; other kernels (leg press)
         for name in expected:
             if name.endswith(".json"):
                 meta = json.loads(self._bytes[name])
-                self.variants[meta["variant"]] = meta
+                if "variant" in meta:
+                    self.variants[meta["variant"]] = meta
+                else:
+                    self.kernels[meta["kernel"]] = meta
 
     def bytes(self, name: str) -> bytes:
         return self._bytes[name]
