@@ -1,6 +1,8 @@
 """Leg-press identification (issue 5 §1): the derived model, its simulator and the fit."""
 from __future__ import annotations
 
+import json
+
 import math
 import warnings
 
