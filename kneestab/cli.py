@@ -111,9 +111,11 @@ def _model_from(args):
     """The Model of --knee/--flexor/--params (the file's [model] table unless overridden)."""
     from .model import Model
     from .paramfile import read_params
+    from .paramfile import legpress_only_names
     params, model = read_params(args.params) if args.params else ({}, {})
     knee = args.knee or model.get("knee", "hinge")
     flexor = args.flexor or model.get("flexor", "mono")
+    params = {k: v for k, v in params.items() if k not in legpress_only_names()}
     return Model(knee, flexor, **params), bool(args.params and "m" in params)
 
 
@@ -181,6 +183,77 @@ def _analyze(args) -> int:
     for w in result.warnings:
         print(f"  warning: {w}")
     print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def _fit(args) -> int:
+    from . import legpress
+    from .errors import InputError
+    from .io import atomic_write_json, atomic_write_text, save_figure
+    from .paramfile import read_params, write_params
+    from .plots import close
+    from .trials import LegPressTrial, read_trial
+
+    params = read_params(args.params)[0] if args.params else {}
+    names = set(legpress.parameter_info())
+    fitted = legpress.fitted_names()
+    start = {k: v for k, v in params.items() if k in fitted}
+    fixed = {k: v for k, v in params.items() if k in names and k not in fitted
+             and k not in ("load_mass", "inclination", "initial_activation")}
+    trials = []
+    for path in args.trials:
+        trial = read_trial(path)
+        if not isinstance(trial, LegPressTrial):
+            raise InputError(f"{path} is not a leg-press trial (columns time, leg_extension, "
+                             "force; metadata load_mass, inclination_deg, kind)")
+        trials.append(trial)
+    print(f"fitting {', '.join(fitted)} to {len(trials)} trial(s) ...", file=sys.stderr,
+          flush=True)
+    fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
+                                max_iterations=args.max_iterations, verbose=True)
+    out = Path(args.out)
+    estimates = {k: fit.params[k] for k in fitted}
+    geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
+    paths = {"parameters": write_params(
+        out / "parameters.toml", {**geometry, **{k: estimates[k] for k in fitted
+                                                 if k != "activation_rate"}},
+        legpress={"activation_rate": estimates["activation_rate"]},
+        provenance={"source": "kneestab fit", "trials": [t.name for t in trials],
+                    "converged": fit.converged, "confidence": fit.confidence,
+                    **{f"ci_{k}": list(v) for k, v in fit.ci.items()},
+                    "not_identifiable": fit.not_identifiable})}
+    summary = fit.summary()
+    paths["json"] = atomic_write_json(out / "fit.json", fit.to_dict())
+    paths["markdown"] = atomic_write_text(out / "fit.md", "\n".join(
+        ["# kneestab fit: leg-press identification", "", "```", summary, "```", "",
+         "Figure: fit.png (measured vs simulated force and position per trial). The "
+         "estimates are in parameters.toml, readable by `kneestab analyze --params`.", ""]))
+    fig = fit.figure()
+    paths["figure"] = save_figure(fig, out / "fit.png", dpi=110)
+    close(fig)
+    print(summary)
+    print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0 if fit.converged else 3
+
+
+def _simulate_legpress(args) -> int:
+    import math
+
+    from . import legpress
+    from .paramfile import read_params
+    from .trials import write_csv
+
+    params = read_params(args.params)[0] if args.params else {}
+    names = set(legpress.parameter_info())
+    params = {k: v for k, v in params.items() if k in names}
+    noise = None if args.noise_force == 0 and args.noise_position == 0 else (
+        args.noise_force, args.noise_position)
+    trial = legpress.simulate_legpress(params, args.load, math.radians(args.inclination_deg),
+                                       args.x0, args.duration, args.rate, kind=args.kind,
+                                       noise=noise, seed=args.seed, name=Path(args.out).stem)
+    path = write_csv(trial, args.out, skip_arrays=True)
+    print(f"{trial.kind} leg-press trial, {args.load:g} kg at {args.inclination_deg:g} deg: "
+          f"{trial.t.size} samples over {trial.t[-1] - trial.t[0]:.3g} s -> {path}")
     return 0
 
 
@@ -252,6 +325,39 @@ def main(argv=None) -> int:
     an.add_argument("--cutoff-force", type=float, default=20.0,
                     help="low-pass cut-off for the force (Hz, default 20)")
     an.set_defaults(func=_analyze)
+    fit = sub.add_parser("fit", parents=[common],
+                         help="identify fiso_e, vmax_e, pmax_e and the activation rate from "
+                         "leg-press trials",
+                         description="Fit the leg-press model (Sust et al. 1997) to 1-8 trials "
+                         "at once (concentric pushes against several loads, isometric trials). "
+                         "Writes parameters.toml (readable by analyze --params), fit.md, "
+                         "fit.json and fit.png into --out. Exit status 3 if the fit did not "
+                         "converge.")
+    fit.add_argument("trials", nargs="+", help="leg-press trials (.csv)")
+    fit.add_argument("--params", help="parameter file with the subject's hinge geometry (lo, lu, "
+                     "ko, ku, r) and optional starting values")
+    fit.add_argument("--out", default="out/fit", help="output folder (default out/fit)")
+    fit.add_argument("--max-iterations", type=int, default=100,
+                     help="bound on the optimiser's evaluations (default 100)")
+    fit.set_defaults(func=_fit)
+    slp = sub.add_parser("simulate-legpress", parents=[common],
+                         help="write a synthetic leg-press trial (CSV) of the identification "
+                         "model", description="Simulate one leg-press trial with the subject's "
+                         "parameters (--params; defaults otherwise), with optional noise.")
+    slp.add_argument("--load", type=float, default=85.0, help="load mass (kg, default 85)")
+    slp.add_argument("--inclination-deg", type=float, default=90.0,
+                     help="inclination of the sledge (deg, default 90: vertical)")
+    slp.add_argument("--kind", choices=("concentric", "isometric"), default="concentric")
+    slp.add_argument("--x0", type=float, default=0.6, help="start leg extension (m, "
+                     "default 0.6)")
+    slp.add_argument("--duration", type=float, default=1.5, help="at most this long (s)")
+    slp.add_argument("--rate", type=float, default=500.0, help="sampling rate (Hz)")
+    slp.add_argument("--noise-force", type=float, default=0.0, help="force noise SD (N)")
+    slp.add_argument("--noise-position", type=float, default=0.0, help="position noise SD (m)")
+    slp.add_argument("--seed", type=int, default=0)
+    slp.add_argument("--params", help="parameter file (.toml or .json)")
+    slp.add_argument("--out", required=True, help="CSV file to write")
+    slp.set_defaults(func=_simulate_legpress)
     der = sub.add_parser("derive", parents=[common], help="regenerate generated/ from "
                          "derivations/ (same as make derive; needs the derive extra)")
     der.add_argument("out", nargs="*", help="output folder (default: generated/)")

@@ -11,10 +11,14 @@ Either a flat mapping of parameter names to numbers, or (what ``write_params`` w
     fiso_e = 18000.0        # N
     vmax_e = 0.8            # m/s
 
+    [legpress]              # optional: leg-press-only parameters (e.g. from kneestab fit)
+    activation_rate = 7.0   # 1/s
+
     [provenance]            # optional, free-form: what made the file (e.g. a fit)
     source = "kneestab fit"
 
-Names are checked against the model's parameters; values are range-checked by ``Model``.
+Names are checked against the parameters of the model variants and of the leg-press model;
+values are range-checked by ``Model``. Knee-bend analyses ignore leg-press-only names.
 """
 from __future__ import annotations
 
@@ -26,7 +30,7 @@ from pathlib import Path
 from .errors import ParameterError
 from .io import atomic_write_bytes, atomic_write_text, jsonable
 
-SECTIONS = ("model", "parameters", "provenance")
+SECTIONS = ("model", "parameters", "legpress", "provenance")
 
 
 def _load(path: Path) -> dict:
@@ -58,6 +62,10 @@ def read_params(path, known=None) -> tuple[dict[str, float], dict]:
     structured = any(key in data for key in SECTIONS)
     values = data.get("parameters", {}) if structured else data
     model = data.get("model", {}) if structured else {}
+    extra = data.get("legpress", {}) if structured else {}
+    if not isinstance(extra, dict):
+        raise ParameterError(f"parameter file {path}: [legpress] must be a table")
+    values = {**values, **extra} if isinstance(values, dict) else values
     if structured and (extra := [k for k in data if k not in SECTIONS]):
         raise ParameterError(f"parameter file {path}: unknown section(s) {', '.join(extra)}; "
                              f"expected {', '.join(SECTIONS)}")
@@ -83,13 +91,15 @@ def read_params(path, known=None) -> tuple[dict[str, float], dict]:
 
 
 def write_params(path, params: dict, *, knee: str | None = None, flexor: str | None = None,
-                 provenance: dict | None = None) -> Path:
+                 legpress: dict | None = None, provenance: dict | None = None) -> Path:
     """Write a parameter file atomically (.toml or .json by the suffix)."""
     path = Path(path)
     data = {}
     if knee or flexor:
         data["model"] = {k: v for k, v in (("knee", knee), ("flexor", flexor)) if v}
     data["parameters"] = {k: float(v) for k, v in params.items()}
+    if legpress:
+        data["legpress"] = {k: float(v) for k, v in legpress.items()}
     if provenance:
         data["provenance"] = jsonable(provenance)
     if path.suffix.lower() == ".json":
@@ -101,6 +111,18 @@ def write_params(path, params: dict, *, knee: str | None = None, flexor: str | N
 
 
 def all_parameter_names() -> set[str]:
+    """Parameters of every model variant and of the leg-press model."""
+    return model_parameter_names() | legpress_only_names()
+
+
+def model_parameter_names() -> set[str]:
     from . import backend
     return {p["name"] for meta in backend.artefacts().variants.values()
             for p in meta["parameters"]}
+
+
+def legpress_only_names() -> set[str]:
+    """Leg-press parameters no knee-bend model has (activation_rate, load, ...)."""
+    from . import backend
+    meta = backend.artefacts().kernels.get("legpress", {"parameters": []})
+    return {p["name"] for p in meta["parameters"]} - model_parameter_names()
