@@ -21,40 +21,14 @@ def _build(args) -> int:
     return 0
 
 
-def _format_summary(model, s: dict) -> str:
-    lo_e, hi_e = s["Ee_range"]
-    lo_f, hi_f = s["Ef_range"]
-    cases = ", ".join(f"{c}: {f:.0%}" for c, f in s["fraction_case"].items())
-    return "\n".join([
-        f"{model!r}, {s['samples']} samples over the cycle",
-        f"  stable (a1 < 0, a2 < 0)        {s['fraction_stable']:6.1%}",
-        f"  feasible (activations in [0,1]) {s['fraction_feasible']:6.1%}",
-        f"  stable and feasible            {s['fraction_stable_and_feasible']:6.1%}",
-        f"  Table 1 cases                  {cases}",
-        f"  Ee range                       {lo_e:.3f} .. {hi_e:.3f}",
-        f"  Ef range                       {lo_f:.3f} .. {hi_f:.3f}",
-        f"  max Re(lambda)                 {s['max_real_eigenvalue']:.3g} 1/s",
-    ])
-
-
 def _demo(args) -> int:
-    from . import Model, knee_bend
-    from .io import atomic_write_json, save_figure
-    from .plots import trajectory_figure
+    """The whole method on the shipped synthetic subject: fit -> analyze -> compare."""
+    from . import demo
 
-    model = Model(knee="hinge", flexor="mono")
-    t, X, V, FG = knee_bend(args.samples, m=model.params["m"], g=model.params["g"])
-    res = model.evaluate(X, V, FG, t=t)
-    summary = res.summary()
-    print("default knee bend X = 0.76 - 0.09 cos(2 pi 1.5 t) m, FG = m (Xddot + g)")
-    print(_format_summary(model, summary))
-    out = Path(args.out)
-    fig = trajectory_figure(res)
-    fig_path = save_figure(fig, out / "demo_hinge_mono.png", dpi=120)
-    json_path = atomic_write_json(out / "demo_hinge_mono.json",
-                                  {"model": repr(model), "params": dict(model.params),
-                                   "summary": {k: v for k, v in summary.items()}})
-    print(f"figure: {fig_path}\nsummary: {json_path}")
+    print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
+    demo.run(args.out, samples=args.samples, progress=lambda msg: print(msg, flush=True))
+    print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "
+          f"{Path(args.out) / 'compare'}")
     return 0
 
 
@@ -111,11 +85,17 @@ def _model_from(args):
     """The Model of --knee/--flexor/--params (the file's [model] table unless overridden)."""
     from .model import Model
     from .paramfile import read_params
-    from .paramfile import legpress_only_names
+    from .paramfile import all_parameter_names, legpress_only_names
     params, model = read_params(args.params) if args.params else ({}, {})
     knee = args.knee or model.get("knee", "hinge")
     flexor = args.flexor or model.get("flexor", "mono")
     params = {k: v for k, v in params.items() if k not in legpress_only_names()}
+    known = Model(knee, flexor).params
+    unused = sorted(k for k in params if k not in known and k in all_parameter_names())
+    if unused:  # e.g. hinge geometry from a leg-press fit, analysed with the MCR knee
+        print(f"note: {args.params}: parameters of other variants not used by knee={knee}, "
+              f"flexor={flexor}: {', '.join(unused)}", file=sys.stderr)
+    params = {k: v for k, v in params.items() if k not in unused}
     return Model(knee, flexor, **params), bool(args.params and "m" in params)
 
 
@@ -294,9 +274,11 @@ def main(argv=None) -> int:
     cmp.add_argument("--no-dynamics", action="store_true",
                      help="skip the Floquet multipliers and perturbation responses")
     cmp.set_defaults(func=_compare)
-    demo = sub.add_parser("demo", parents=[common], help="default knee bend with the hinge model")
+    demo = sub.add_parser("demo", parents=[common], help="the whole method on the shipped "
+                          "synthetic subject: fit -> analyze -> compare")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
-    demo.add_argument("--samples", type=int, default=600, help="samples over one cycle")
+    demo.add_argument("--samples", type=int, default=400,
+                      help="samples over one default knee bend in the comparison")
     demo.set_defaults(func=_demo)
     an = sub.add_parser("analyze", parents=[common],
                         help="stability and EMG agreement of a measured knee-bend trial",

@@ -40,11 +40,12 @@ def knee_bend_trial(model, *, cycles: int = 5, rate: float = 1000.0, frequency: 
     rng = np.random.default_rng(seed)
     samples = int(round(cycles / frequency * rate))
     m = model.params["m"]
-    t, X, V, FG = knee_bend(samples, cycles=cycles, mean=mean, amplitude=amplitude,
-                            frequency=frequency, m=m, g=model.params["g"])
+    # cycles adjusted to a whole number of samples, so that t = k / rate exactly
+    t, X, V, FG = knee_bend(samples, cycles=samples * frequency / rate, mean=mean,
+                            amplitude=amplitude, frequency=frequency, m=m, g=model.params["g"])
     # EMG leads the activation by the delay: its envelope is the activation at t + delay
     shift = int(round(emg_delay * rate))
-    lead = knee_bend(samples + shift, cycles=cycles * (samples + shift) / samples, mean=mean,
+    lead = knee_bend(samples + shift, cycles=(samples + shift) * frequency / rate, mean=mean,
                      amplitude=amplitude, frequency=frequency, m=m, g=model.params["g"])
     res = model.evaluate(*lead[1:], t=lead[0])
     emg = {}

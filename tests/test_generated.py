@@ -90,6 +90,8 @@ def test_wheel_ships_generated_files(tmp_path):
     for name in list(manifest["artefacts"]) + ["manifest.json", "__init__.py"]:
         assert f"kneestab/_generated/{name}" in names, name
     assert "kneestab/csrc/batch.c" in names
+    for data in ("bends.c3d", "bends.csv", "press_85kg.csv", "subject.toml"):  # the demo
+        assert f"kneestab/demo_data/{data}" in names, data
     # and an installed (not editable) copy finds and compiles them
     target = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target",
