@@ -21,7 +21,7 @@ build: install            ## compile the generated kernels into the per-user cac
 test: build               ## all tests (includes the generated/ <-> derivations/ sync check)
 	$(PY) -m pytest
 
-demo: build               ## the default knee bend, hinge knee: summary + figure
+demo: build               ## the whole method on the shipped synthetic subject: fit -> analyze -> compare
 	$(PY) -m kneestab demo --out $(OUT)/demo
 
 derive: install           ## regenerate generated/ from derivations/ (SymPy, pinned)
