@@ -94,7 +94,11 @@ class Activations:
 
     def at(self, time, Ee=None, Ef=None):
         """(Ee, Ef) at CasADi time ``time``; ``Ee``/``Ef`` replace the sample values (CasADi
-        symbols allowed: the splines are linear in them)."""
+        symbols allowed: the splines are linear in them).
+
+        Symbolic values go through numeric basis splines (one per sample) combined linearly:
+        CasADi 3.8.2's B-spline with parametric values gives correct values but zero
+        derivatives with respect to them."""
         import casadi as ca
         tau = self.t0 + ca.fmod(time - self.t0, self.period) if self.periodic else time
         out = []
@@ -102,9 +106,17 @@ class Activations:
             if given is None:
                 out.append(ca.interpolant(name, "bspline", [self.grid], self.wrap(values))(tau))
             else:
-                spline = ca.interpolant(name, "bspline", [self.grid], 1)
-                out.append(spline(tau, self.wrap(given)))
+                out.append(ca.dot(self._basis()(tau), ca.vec(given)))
         return out
+
+    def _basis(self):
+        """B-splines of the sample indicator vectors: spline(values) = basis . values."""
+        import casadi as ca
+        if not hasattr(self, "_basis_fn"):
+            unit = self.wrap(np.eye(self.t.size))
+            self._basis_fn = ca.interpolant("kneestab_activation_basis", "bspline",
+                                            [self.grid], unit.ravel())
+        return self._basis_fn
 
 
 def equation_of_motion(model, x, time, activations: Activations, F_ext=0.0, *,

@@ -1,7 +1,6 @@
 """The public API (issue §3): names users and later issues rely on."""
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 
@@ -66,20 +65,8 @@ def test_lists_and_scalars_like_sequences_are_accepted(model):
     assert len(res) == 1
 
 
-def test_demo_command_writes_figure_and_summary(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "kneestab", "demo", "--out", str(tmp_path),
-                          "--samples", "120"], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert "stable (a1 < 0, a2 < 0)" in out.stdout and "figure:" in out.stdout
-    png = tmp_path / "demo_hinge_mono.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    summary = json.loads((tmp_path / "demo_hinge_mono.json").read_text())
-    assert summary["summary"]["samples"] == 120
-    assert not list(tmp_path.glob(".*.tmp")), "temporary files left behind"
-
-
 def test_cli_reports_errors_in_one_line(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "kneestab", "demo", "--out", str(tmp_path),
+    out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path),
                           "--samples", "0"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.startswith("kneestab: error:")
 

@@ -89,3 +89,4 @@ def test_demo_runs_the_whole_method(tmp_path):
     for name in ("fit/parameters.toml", "fit/fit.png", "analyze/analysis.json",
                  "compare/compare.md", "compare/floquet_multipliers.png"):
         assert (tmp_path / name).exists()
+    assert not list(tmp_path.rglob(".*.tmp")), "temporary files left behind"

@@ -89,3 +89,25 @@ def test_non_periodic_activations_are_refused_where_a_period_is_needed(cycle):
     ramp = np.linspace(0.05, 0.3, Ef.size)
     with pytest.raises(InputError, match="Ef is not periodic"):
         cycle_floquet(m, t, Ee, ramp, (X[0], V[0]))
+
+
+def test_symbolic_activation_values_give_the_same_spline_and_true_derivatives(cycle):
+    """Activations.at with CasADi symbols for the sample values: the same values as the
+    numeric spline, and derivatives with respect to the samples equal to differences."""
+    import casadi as ca
+    from kneestab.simulate import Activations
+    m, t, X, V, Ee, Ef = cycle
+    act = Activations(t[::8], Ee[::8], Ef[::8])
+    w = ca.MX.sym("w", act.t.size)
+    tau = ca.MX.sym("tau")
+    sym = ca.Function("f", [tau, w], [act.at(tau, Ef=w)[1]])
+    num = ca.Function("g", [tau], [act.at(tau)[1]])
+    grad = ca.Function("h", [tau, w], [ca.gradient(act.at(tau, Ef=w)[1], w)])
+    for time in (0.013, 0.31, 0.6):
+        assert float(sym(time, act.Ef)) == pytest.approx(float(num(time)), abs=1e-12)
+        g = grad(time, act.Ef).full().ravel()
+        k = int(np.argmax(np.abs(g)))
+        e = np.zeros(act.t.size)
+        e[k] = 1e-6
+        fd = (float(sym(time, act.Ef + e)) - float(sym(time, act.Ef - e))) / 2e-6
+        assert g[k] == pytest.approx(fd, rel=1e-6) and abs(g[k]) > 0.1
