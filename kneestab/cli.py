@@ -56,7 +56,7 @@ def _compare(args) -> int:
     from .errors import InputError
     from .sweeps import print_progress
 
-    options = {"dynamics": not args.no_dynamics,
+    options = {"dynamics": not args.no_dynamics, "optimum": not args.no_optimum,
                "progress": partial(print_progress, label="compare: variant studies")}
 
     if args.trajectory:
@@ -273,6 +273,8 @@ def main(argv=None) -> int:
                      "cycle without its end point)")
     cmp.add_argument("--no-dynamics", action="store_true",
                      help="skip the Floquet multipliers and perturbation responses")
+    cmp.add_argument("--no-optimum", action="store_true",
+                     help="skip the optimal co-activation (IPOPT, about 10-20 s per variant)")
     cmp.set_defaults(func=_compare)
     demo = sub.add_parser("demo", parents=[common], help="the whole method on the shipped "
                           "synthetic subject: fit -> analyze -> compare")

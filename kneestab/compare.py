@@ -220,7 +220,8 @@ def coactivation_study(model: Model, res, levels) -> dict:
 
 def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
-            sweeps: bool = True, dynamics: bool = True, progress=None) -> Comparison:
+            sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
+            progress=None) -> Comparison:
     """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
 
     Without a trajectory the default knee bend is used (``samples`` over one cycle).
@@ -229,7 +230,10 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     1-D sweeps of the most uncertain assumed parameters (``kneestab.sweeps``), per variant;
     ``dynamics``: also the activation region, the Floquet multipliers of the simulated cycle
     and its recovery from perturbations (``kneestab.cycle.study``; needs ``t``), and the
-    parameter sensitivities of max Re lambda (``kneestab.sensitivity``).
+    parameter sensitivities of max Re lambda (``kneestab.sensitivity``); with ``optimum``
+    also the effort of the minimal solution, the frozen-time and the Floquet optimum
+    (``kneestab.optimal``, IPOPT; about 10-20 s per variant) and the Floquet optimum's
+    perturbation responses.
     ``progress(done, total)`` is told about the sweeps and the dynamics, per variant.
     """
     models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
@@ -269,7 +273,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
         if dynamics:
             from . import cycle
             from .sensitivity import stability_sensitivities
-            v.cycle = cycle.study(v.model, v.result)
+            v.cycle = cycle.study(v.model, v.result, optimum=optimum)
             v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
             done += 1
             if progress:
@@ -369,6 +373,54 @@ def _markdown(d: dict) -> str:
     return "\n".join(lines)
 
 
+def _perturbation_rows(label: str, perturbations: list) -> list[str]:
+    rows = []
+    for p in perturbations:
+        factor = p["factor_per_cycle"]
+        back = "no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s"
+        note = p["failure"].split(": ", 1)[-1] if p["failure"] else ""
+        rows.append(f"| {label} | {p['perturbation']} | {1000 * p['peak_deviation_m']:.3g} | "
+                    f"{'—' if factor != factor else f'{factor:.3g}'} | {back} | {note} |")
+    return rows
+
+
+def _effort_markdown(d: dict) -> list[str]:
+    lines = ["", "### Optimal co-activation: effort J = ∫ Ee² + Ef² dt over the cycle", "",
+             "(a) the paper's minimal solution (a valid course only if feasible and stable at "
+             "every instant), (b) the least-effort course that is frozen-time stable at every "
+             "instant (Eq. 1, Eq. 14 with the margin), (c) the least-effort course whose cycle "
+             "is a periodic orbit with all |μ| ≤ 0.9 (IPOPT; Ef at 20 knots, Ee from Eq. 1). "
+             "An effort is shown only for a valid, converged and independently verified "
+             "solution.", "",
+             "| variant | (a) minimal | (b) frozen-time optimum | (c) Floquet optimum | "
+             "(c): max abs(μ), frozen-time stable |", "|---|---|---|---|---|"]
+    for v in d["variants"].values():
+        rows = (v["cycle"] or {}).get("effort_comparison")
+        if not rows:
+            continue
+
+        def cell(row):
+            if row["valid"]:
+                return f"{row['effort']:.4g} s"
+            return "— (" + ("infeasible" if "infeasible" in (row["reason"] or "")
+                            else "not valid" if row["converged"] is None
+                            else (row["status"] or "no solution")) + ")"
+        flo = rows["floquet"]
+        extra = (f"{flo['spectral_radius']:.3g}, {flo['frozen_stable_fraction']:.0%}"
+                 if flo["valid"] else (flo["reason"] or "")[:120])
+        lines.append(f"| {v['label']} | {cell(rows['paper_minimum'])} | "
+                     f"{cell(rows['frozen_time'])} | {cell(flo)} | {extra} |")
+    optimal = [(v["label"], v["cycle"]["optimal_perturbations"]) for v in d["variants"].values()
+               if (v["cycle"] or {}).get("optimal_perturbations")]
+    if optimal:
+        lines += ["", "Perturbations of the Floquet-optimal cycles:", "",
+                  "| variant | perturbation | peak d (mm) | factor per cycle | returned after | "
+                  "note |", "|---|---|---:|---:|---|---|"]
+        for label, perturbations in optimal:
+            lines += _perturbation_rows(label, perturbations)
+    return lines
+
+
 def _cycle_markdown(d: dict) -> list[str]:
     lines = ["## Is the cycle really stable? Floquet multipliers and perturbations", "",
              "Activation course simulated: the minimal solution where it is a valid activation, "
@@ -400,14 +452,9 @@ def _cycle_markdown(d: dict) -> list[str]:
               "| variant | perturbation | peak d (mm) | factor per cycle | returned after | "
               "note |", "|---|---|---:|---:|---|---|"]
     for v in d["variants"].values():
-        c = v["cycle"]
-        for p in (c or {}).get("perturbations", []):
-            factor = p["factor_per_cycle"]
-            back = ("no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s")
-            note = p["failure"].split(": ", 1)[-1][:90] if p["failure"] else ""
-            lines.append(f"| {v['label']} | {p['perturbation']} | "
-                         f"{1000 * p['peak_deviation_m']:.3g} | "
-                         f"{'—' if factor != factor else f'{factor:.3g}'} | {back} | {note} |")
+        lines += _perturbation_rows(v["label"], (v["cycle"] or {}).get("perturbations", []))
+    if any((v["cycle"] or {}).get("effort_comparison") for v in d["variants"].values()):
+        lines += _effort_markdown(d)
     lines += ["", "Parameter sensitivities of the largest real eigenvalue over the cycle (minimal "
               "activations; CasADi AD through the kernels, derivative of the maximising "
               "instant): the six largest elasticities (p / |max Re λ| · ∂ max Re λ / ∂p).", "",

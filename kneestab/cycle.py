@@ -62,7 +62,16 @@ class CycleStudy:
     course: Course | None = None
     floquet: CycleFloquet | None = None
     responses: list[Response] = field(default_factory=list)
+    efforts: object = None                       # optimal.EffortComparison
+    optimal_responses: list[Response] = field(default_factory=list)  # Floquet optimum's
     errors: dict = field(default_factory=dict)   # step -> why it has no answer
+
+    @property
+    def floquet_optimum(self):
+        """The Floquet-optimal activations if that optimisation converged, else None."""
+        if self.efforts is None or not self.efforts.rows["floquet"]["valid"]:
+            return None
+        return self.efforts.solutions["floquet"]
 
     @property
     def verdicts_disagree(self) -> bool | None:
@@ -85,12 +94,18 @@ class CycleStudy:
                               "closure_m_mps": self.floquet.closure.tolist()}
             out["verdicts_disagree"] = self.verdicts_disagree
         out["perturbations"] = [r.summary() for r in self.responses]
+        if self.efforts is not None:
+            out["effort_comparison"] = self.efforts.as_dict()
+            out["optimal_perturbations"] = [r.summary() for r in self.optimal_responses]
         return out
 
 
-def study(model, res, perturbations=DEFAULT_PERTURBATIONS, *, cycles: int = 6) -> CycleStudy:
+def study(model, res, perturbations=DEFAULT_PERTURBATIONS, *, cycles: int = 6,
+          optimum: bool = True) -> CycleStudy:
     """Region, course, Floquet multipliers and perturbation responses of ``res`` (a
-    ``Result`` of ``model.evaluate`` on one periodic cycle with ``t``)."""
+    ``Result`` of ``model.evaluate`` on one periodic cycle with ``t``); with ``optimum`` also
+    the effort comparison of the minimal solution, the frozen-time and the Floquet optimum
+    (``kneestab.optimal``) and the perturbation responses of the Floquet optimum."""
     if res.t is None:
         raise InputError("the cycle study needs the trajectory's time t")
     region = activation_region(res)
@@ -108,10 +123,29 @@ def study(model, res, perturbations=DEFAULT_PERTURBATIONS, *, cycles: int = 6) -
         out.floquet = cycle_floquet(model, res.t, course.Ee, course.Ef, x0)
     except KneestabError as exc:
         out.errors["floquet"] = str(exc)
+    # perturb the periodic orbit itself where there is one (it starts a hair off x0)
+    start = out.floquet.start if out.floquet is not None else x0
+    out.responses = _responses(model, res.t, course.Ee, course.Ef, start, perturbations,
+                               cycles, out.errors, "")
+    if optimum:
+        from .optimal import effort_comparison
+        try:
+            out.efforts = effort_comparison(model, res.t, res.X, res.V, res.FG)
+        except KneestabError as exc:
+            out.errors["optimum"] = str(exc)
+        best = out.floquet_optimum
+        if best is not None:
+            out.optimal_responses = _responses(model, res.t, best.Ee, best.Ef,
+                                               best.floquet.start, perturbations, cycles,
+                                               out.errors, "optimum ")
+    return out
+
+
+def _responses(model, t, Ee, Ef, x0, perturbations, cycles, errors, label) -> list[Response]:
+    out = []
     for p in perturbations:
         try:
-            out.responses.append(perturbation_response(model, res.t, course.Ee, course.Ef,
-                                                       x0, p, cycles=cycles))
+            out.append(perturbation_response(model, t, Ee, Ef, x0, p, cycles=cycles))
         except KneestabError as exc:
-            out.errors[f"perturbation {p}"] = str(exc)
+            errors[f"{label}perturbation {p}"] = str(exc)
     return out

@@ -87,7 +87,8 @@ from .errors import InputError, KneestabError
 from .floquet import IntegrationError
 from .region import activation_region
 from .result import runs
-from .simulate import Activations, check_periodic, cycle_floquet, equation_of_motion, simulate
+from .simulate import (ORBIT_OFFSET, Activations, check_periodic, cycle_floquet,
+                       equation_of_motion, simulate)
 from .trajectories import cycle_duration
 
 __all__ = ["InfeasibleError", "OptimisationError", "OptimalActivations", "EffortComparison",
@@ -104,6 +105,8 @@ DEFAULT_KNOTS = 20
 VERIFY_TOLERANCE = 1e-3
 #: CVODES tolerances of the monodromy inside the Floquet NLP
 ODE_TOLERANCE = 1e-8
+#: the Floquet NLP's cycle closes to this fraction of the excursions of X and V
+CLOSURE = 1e-7
 #: constant flexor activations tried (besides the frozen-time optimum) as Floquet start
 _START_CONSTANTS = 9
 #: activations outside [0, 1] by less than this (IPOPT's bound relaxation) are clipped
@@ -330,6 +333,11 @@ class _Cycle:
     def x0(self) -> np.ndarray:
         return np.array([self.res.X[0], self.res.V[0]])
 
+    @property
+    def excursion(self) -> np.ndarray:
+        """Ranges of X and V over the cycle (scales of the closure constraint)."""
+        return np.array([np.ptp(self.res.X), np.ptp(self.res.V)])
+
 
 def _cycle(model, t, X, V, FG) -> _Cycle:
     if t is None:
@@ -474,11 +482,12 @@ def _clipped(name: str, a: np.ndarray, converged: bool) -> np.ndarray:
     return np.clip(a, 0.0, 1.0) if converged else a
 
 
-def _verify(cyc: _Cycle, Ee, Ef) -> tuple[Any, str | None, float | None]:
-    """cycle_floquet and one simulated cycle; errors become a message, not a verdict."""
+def _verify(cyc: _Cycle, Ee, Ef, guess=None) -> tuple[Any, str | None, float | None]:
+    """cycle_floquet (its own search for the periodic orbit, from ``guess`` if given) and one
+    simulated cycle on that orbit; errors become a message, not a verdict."""
     try:
-        flo = cycle_floquet(cyc.model, cyc.t, Ee, Ef, cyc.x0)
-        sim = simulate(cyc.model, cyc.t, Ee, Ef, cyc.x0, cyc.period, samples=cyc.t.size)
+        flo = cycle_floquet(cyc.model, cyc.t, Ee, Ef, cyc.x0, guess=guess)
+        sim = simulate(cyc.model, cyc.t, Ee, Ef, flo.start, cyc.period, samples=cyc.t.size)
     except (InputError, IntegrationError) as exc:
         return None, str(exc), None
     dev = float(np.abs(sim.X - np.r_[cyc.res.X, cyc.res.X[0]]).max())
@@ -665,9 +674,16 @@ def _monodromy_function(cyc: _Cycle, P: np.ndarray, tolerance: float):
                            "show_eval_warnings": False})
     zf = integ(x0=ca.DM(np.r_[cyc.x0, 1.0, 0.0, 0.0, 1.0]), p=w)["xf"]
     det, tr = _jury(zf[2:])
-    # two outputs: the Jury constraints' gradients then cost two CVODES adjoint sweeps
+    # on the orbit from s: Phi there, and x(T) - s relative to the cycle's excursion (zero
+    # on a periodic orbit)
+    s = ca.MX.sym("s", 2)
+    zs = integ(x0=ca.vertcat(s, ca.DM([1.0, 0.0, 0.0, 1.0])), p=w)["xf"]
+    det_s, tr_s = _jury(zs[2:])
+    closure = (zs[:2] - s) / ca.DM(cyc.excursion)
+    # few outputs: each costs one CVODES adjoint sweep for the constraints' gradients
     return (ca.Function("kneestab_phi", [w], [zf[2:]]),
-            ca.Function("kneestab_det_tr", [w], [ca.vertcat(det, tr)]))
+            ca.Function("kneestab_det_tr", [w], [ca.vertcat(det, tr)]),
+            ca.Function("kneestab_constraints", [w, s], [ca.vertcat(det_s, tr_s, closure)]))
 
 
 def _jury(phi_vec) -> tuple:
@@ -788,23 +804,29 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
                               "the muscles cannot reproduce FG there")
     w0 = None if start is None else _start_values("start", start, K)
     P = knot_matrix(n, K)
-    Fphi, Fjury = _monodromy_function(cyc, P, tolerance)
+    Fphi, _, Fcons = _monodromy_function(cyc, P, tolerance)
     if w0 is None:
         w0 = _floquet_start(cyc, P, Fphi, bound, lo, hi)
-    w = ca.MX.sym("w", K)
+    # decision variables: the knots w and the periodic orbit's state s at t[0], within
+    # ORBIT_OFFSET of the trajectory's (as cycle_floquet accepts it)
+    w, s = ca.MX.sym("w", K), ca.MX.sym("s", 2)
     Pm = ca.DM(P)
     ef = ca.mtimes(Pm, w)
     ee = ca.DM(cyc.p) + ca.DM(cyc.q) * ef
-    jury = Fjury(w)
-    det, tr = jury[0], jury[1]
+    cons = Fcons(w, s)
+    det, tr, closure = cons[0], cons[1], cons[2:]
     r = bound
-    g = ca.vertcat(ee, det, -det, tr - det / r, -tr - det / r)
-    lbg = np.r_[np.zeros(n), np.full(4, -np.inf)]
-    ubg = np.r_[np.ones(n), r * r, r * r, r, r]
-    nlp = {"x": w, "f": cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef)), "g": g}
+    # Jury conditions on Phi of the orbit, which must be periodic: the multipliers of a
+    # motion that does not close belong to no cycle
+    g = ca.vertcat(ee, det, -det, tr - det / r, -tr - det / r, closure)
+    lbg = np.r_[np.zeros(n), np.full(4, -np.inf), -CLOSURE, -CLOSURE]
+    ubg = np.r_[np.ones(n), r * r, r * r, r, r, CLOSURE, CLOSURE]
+    nlp = {"x": ca.vertcat(w, s), "f": cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef)), "g": g}
+    reach = 0.9 * ORBIT_OFFSET * cyc.excursion
     build = time.perf_counter() - t_build
     try:
-        x, f, stats, seconds = _solve(nlp, w0, np.zeros(K), np.ones(K), lbg, ubg, ipopt,
+        x, f, stats, seconds = _solve(nlp, np.r_[w0, cyc.x0], np.r_[np.zeros(K), cyc.x0 - reach],
+                                      np.r_[np.ones(K), cyc.x0 + reach], lbg, ubg, ipopt,
                                       progress)
     except RuntimeError as exc:
         if isinstance(exc, KneestabError):
@@ -812,18 +834,19 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         raise OptimisationError(f"the Floquet NLP failed to evaluate: "
                                 f"{str(exc).splitlines()[-1]}") from None
     converged, status, iterations = _status(stats)
+    x, orbit = x[:K], x[K:]
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = _clipped("Ef", P @ wk, converged)
     Ee = _clipped("Ee", cyc.p + cyc.q * Ef, converged)
-    try:
-        phi = np.asarray(Fphi(wk), dtype=float).reshape(2, 2, order="F")
-        mu = np.linalg.eigvals(phi)
+    try:  # the NLP's own multipliers, on its orbit: roots of mu^2 - tr mu + det
+        det_v, tr_v = np.asarray(Fcons(wk, orbit), dtype=float).ravel()[:2]
+        mu = np.roots([1.0, -tr_v, det_v])
         mu = mu[np.argsort(-np.abs(mu))]
     except RuntimeError:
         mu = None
     t_verify = time.perf_counter()
     if converged and verify:
-        flo, err, dev = _verify(cyc, Ee, Ef)
+        flo, err, dev = _verify(cyc, Ee, Ef, guess=orbit)
     else:
         flo, err, dev = None, "not requested" if converged else "solver did not converge", None
     return OptimalActivations(
@@ -880,11 +903,16 @@ def _row(sol: OptimalActivations | None, reason: str | None = None) -> dict:
                 "multiplier_moduli": None, "spectral_radius": None, "converged": None,
                 "status": None}
     s = sol.summary()
-    valid = sol.converged and sol.floquet is not None
+    exceeds = (sol.floquet is not None and sol.bound is not None
+               and sol.floquet.spectral_radius > sol.bound * (1 + VERIFY_TOLERANCE))
+    valid = sol.converged and sol.floquet is not None and not exceeds
     if not sol.converged:
         reason = sol.verdict
     elif sol.floquet is None:
         reason = f"no Floquet check: {sol.verification_error}"
+    elif exceeds:
+        reason = (f"the independent check (cycle_floquet) gives max |mu| = "
+                  f"{sol.floquet.spectral_radius:.4g} > the bound {sol.bound:g}: not verified")
     return {"valid": valid, "reason": reason, "effort": s["effort"],
             "frozen_stable_fraction": s["frozen_stable_fraction"],
             "multiplier_moduli": s["multiplier_moduli"], "spectral_radius": s["spectral_radius"],

@@ -220,12 +220,18 @@ def multiplier_figure(studies: dict):
     ax.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8, label="unit circle")
     radii = [1.0]
     for (label, s), marker in zip(studies.items(), "osD^v<>"):
-        if s.floquet is None:
-            continue
-        mu = s.floquet.multipliers
-        radii.append(float(np.abs(mu).max()))
-        ax.plot(mu.real, mu.imag, marker, ms=8, mfc="none", mew=1.5,
-                label=f"{label}: ρ = {s.floquet.spectral_radius:.3g}")
+        if s.floquet is not None:
+            mu = s.floquet.multipliers
+            radii.append(float(np.abs(mu).max()))
+            line, = ax.plot(mu.real, mu.imag, marker, ms=8, mfc="none", mew=1.5,
+                            label=f"{label}, minimal course: ρ = "
+                                  f"{s.floquet.spectral_radius:.3g}")
+        best = getattr(s, "floquet_optimum", None)
+        if best is not None:  # filled: the Floquet-optimal course's cycle
+            mu = best.floquet.multipliers
+            ax.plot(mu.real, mu.imag, marker, ms=7, mew=1.5,
+                    color=line.get_color() if s.floquet is not None else None,
+                    label=f"{label}, Floquet optimum: ρ = {best.floquet.spectral_radius:.3g}")
     lim = 1.15 * max(radii)
     if lim > 3:  # large multipliers: a symmetric log scale keeps the unit circle visible
         ax.set_xscale("symlog", linthresh=1.0)
@@ -246,18 +252,22 @@ def perturbation_figure(studies: dict):
     (log scale; a line that ends early left the knee's range)."""
     plt = _pyplot()
     n = len(studies)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.6), sharey=True, squeeze=False,
-                             constrained_layout=True)
-    for ax, (label, s) in zip(axes[0], studies.items()):
-        for r in s.responses:
-            d = np.where(r.deviation > 0, r.deviation, np.nan)  # an impulse starts at 0
-            line, = ax.semilogy(r.t, d, lw=1, label=str(r.perturbation))
-            if r.failure is not None:
-                ax.plot(r.t[-1], d[-1], "x", color=line.get_color(), ms=8)
-        ax.set_title(label)
-        ax.set_xlabel("time after the perturbation (s)")
-        ax.grid(True, which="major", lw=0.3)
-    axes[0, 0].set_ylabel("deviation √(ΔX² + (ΔV/ω)²) (m)")
+    rows = [("minimal course", "responses")]
+    if any(s.optimal_responses for s in studies.values()):
+        rows.append(("Floquet optimum", "optimal_responses"))
+    fig, axes = plt.subplots(len(rows), n, figsize=(3.6 * n, 3.4 * len(rows)), sharey=True,
+                             squeeze=False, constrained_layout=True)
+    for row, (what, attr) in zip(axes, rows):
+        for ax, (label, s) in zip(row, studies.items()):
+            for r in getattr(s, attr):
+                d = np.where(r.deviation > 0, r.deviation, np.nan)  # an impulse starts at 0
+                line, = ax.semilogy(r.t, d, lw=1, label=str(r.perturbation))
+                if r.failure is not None:
+                    ax.plot(r.t[-1], d[-1], "x", color=line.get_color(), ms=8)
+            ax.set_title(f"{label}: {what}", fontsize=9)
+            ax.set_xlabel("time after the perturbation (s)")
+            ax.grid(True, which="major", lw=0.3)
+        row[0].set_ylabel("deviation √(ΔX² + (ΔV/ω)²) (m)")
     axes[0, -1].legend(fontsize=7, loc="lower right")
     fig.suptitle("Perturbed cycles: decaying lines return; × = left the knee's range")
     return fig

@@ -225,21 +225,43 @@ def simulate(model, t, Ee, Ef, x0, duration: float, *, periodic: bool = True,
 
 @dataclass(frozen=True)
 class CycleFloquet(FloquetResult):
-    """Floquet multipliers of a simulated cycle, with how well the cycle closes."""
-    closure: np.ndarray = field(default_factory=lambda: np.zeros(2))  # x(T) - x0 (m, m/s)
+    """Floquet multipliers of a simulated cycle: ``start`` is the state at t[0] on the
+    periodic orbit (Newton from the given x0), ``offset`` = start - x0, ``closure`` =
+    x(T) - x(0) on it (m, m/s), ``newton_steps`` taken."""
+    closure: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    start: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    newton_steps: int = 0
 
 
-#: a cycle whose end state misses its start by more than this fraction of the state's
-#: excursion is not a periodic orbit, and its monodromy matrix decides nothing
+class NoCycleError(InputError):
+    """The activations give no periodic orbit near the trajectory: no Floquet verdict."""
+
+
+#: the periodic orbit closes to this fraction of the state's excursion over the cycle (the
+#: end state carries ~1e-8 of integration noise)
+ORBIT_TOLERANCE = 1e-6
+#: ... and starts within this fraction of the excursion of the trajectory's first state;
+#: farther off, the activations do not reproduce the trajectory
+ORBIT_OFFSET = 0.01
+NEWTON_STEPS = 12
+#: without the orbit search (orbit=False) the motion must close to this fraction
 CLOSURE_TOLERANCE = 0.05
 
 
-def cycle_floquet(model, t, Ee, Ef, x0) -> CycleFloquet:
-    """Floquet multipliers of the periodic motion from ``x0`` with periodic activations:
-    the monodromy matrix d x(T)/d x0 from CVODES forward sensitivities.
+def cycle_floquet(model, t, Ee, Ef, x0, *, orbit: bool = True, guess=None) -> CycleFloquet:
+    """Floquet multipliers of the cycle that the periodic activations ``Ee``, ``Ef`` (on the
+    grid ``t``) produce near the state ``x0`` at t[0].
 
-    Raises ``InputError`` if the simulated motion does not close after one period (then it
-    is not a periodic orbit) and ``IntegrationError`` if CVODES fails.
+    The monodromy matrix Phi = d x(T)/d x(0) comes from CVODES forward sensitivities. Its
+    eigenvalues decide stability only on a periodic orbit, so the orbit is found first:
+    Newton on x(T) = x(0) with the Jacobian Phi - I, started at ``x0``. ``NoCycleError``
+    (an ``InputError``) if there is none nearby, or if it starts farther than
+    ``ORBIT_OFFSET`` of the excursion from ``x0`` (the activations then do not reproduce
+    the trajectory). ``guess``: where Newton starts instead of ``x0`` (e.g. an optimiser's
+    orbit). ``orbit=False``: Phi of the motion from ``x0`` as given (for derivatives at fixed
+    x0), which must close to ``CLOSURE_TOLERANCE``.
+    ``IntegrationError`` if CVODES fails.
     """
     import casadi as ca
     x0 = _state(x0)
@@ -250,21 +272,49 @@ def cycle_floquet(model, t, Ee, Ef, x0) -> CycleFloquet:
     end = ca.integrator("kneestab_cycle", "cvodes", dae, act.t0, grid,
                         {**_TOLERANCES, **_QUIET, "max_num_steps": 100000, "fsens_err_con": True})
     jac = end.factory("monodromy", ["x0"], ["xf", "jac:xf:x0"])
-    try:
-        out = jac(x0=x0)
-    except RuntimeError as exc:
-        raise IntegrationError(f"integrating the sensitivities failed ({_cvodes_status(exc)}; "
-                               "did X leave the knee's range?)") from None
-    path = out["xf"].full()
-    phi = np.asarray(out["jac_xf_x0"].full(), dtype=float)[-2:, :]
-    if not (np.isfinite(phi).all() and np.isfinite(path).all()):
-        raise IntegrationError("the monodromy matrix is not finite")
-    closure = path[:, -1] - x0
-    excursion = np.ptp(np.c_[x0, path], axis=1)
-    if np.any(np.abs(closure) > CLOSURE_TOLERANCE * np.maximum(excursion, 1e-9)):
+
+    def once(start):
+        try:
+            out = jac(x0=start)
+        except RuntimeError as exc:
+            raise IntegrationError(f"integrating the sensitivities failed "
+                                   f"({_cvodes_status(exc)}; did X leave the knee's "
+                                   "range?)") from None
+        path = out["xf"].full()
+        phi = np.asarray(out["jac_xf_x0"].full(), dtype=float)[-2:, :]
+        if not (np.isfinite(phi).all() and np.isfinite(path).all()):
+            raise IntegrationError("the monodromy matrix is not finite")
+        return path, phi
+
+    start = x0 if guess is None or not orbit else _state(guess)
+    path, phi = once(start)
+    scale = np.maximum(np.ptp(np.c_[x0, path], axis=1), 1e-9)  # excursion of X and V
+    steps = 0
+    closure = path[:, -1] - start
+    while orbit and np.any(np.abs(closure) > ORBIT_TOLERANCE * scale):
+        if steps == NEWTON_STEPS:
+            raise NoCycleError(
+                f"no periodic orbit near x0: after {steps} Newton steps on x(T) = x(0) the "
+                f"motion still misses its start by {closure[0]:.3g} m in X and "
+                f"{closure[1]:.3g} m/s in V; without a cycle the multipliers decide nothing")
+        try:
+            start = start - np.linalg.solve(phi - np.eye(2), closure)
+            path, phi = once(start)
+        except (np.linalg.LinAlgError, IntegrationError) as exc:
+            raise NoCycleError(f"no periodic orbit near x0: the Newton search for x(T) = x(0) "
+                               f"failed after {steps} steps ({exc})") from None
+        closure, steps = path[:, -1] - start, steps + 1
+    offset = start - x0
+    if orbit and np.any(np.abs(offset) > ORBIT_OFFSET * scale):
+        raise NoCycleError(f"the periodic orbit of these activations starts at X = "
+                           f"{start[0]:.5g} m, V = {start[1]:.4g} m/s, off the given start by "
+                           f"{offset[0]:.3g} m and {offset[1]:.3g} m/s: they do not reproduce "
+                           "the trajectory")
+    if not orbit and np.any(np.abs(closure) > CLOSURE_TOLERANCE * scale):
         raise InputError(f"the motion from x0 does not return after one period (X misses by "
                          f"{closure[0]:.3g} m, V by {closure[1]:.3g} m/s): not a periodic "
                          "orbit, so no Floquet verdict; start on the cycle (x0 from the "
                          "trajectory) with activations that reproduce it")
     mu = np.linalg.eigvals(phi)
-    return CycleFloquet(mu[np.argsort(-np.abs(mu))], phi, act.period, closure)
+    return CycleFloquet(mu[np.argsort(-np.abs(mu))], phi, act.period, closure, start, offset,
+                        steps)

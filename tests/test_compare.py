@@ -113,7 +113,8 @@ def test_compare_command(tmp_path):
     csv = tmp_path / "bend.csv"
     np.savetxt(csv, np.c_[t, X, V, FG], delimiter=",", header="t,X,V,FG", comments="")
     out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "r"),
-                          "--trajectory", str(csv)], capture_output=True, text=True, timeout=300)
+                          "--trajectory", str(csv), "--no-optimum"], capture_output=True, text=True,
+                         timeout=300)
     assert out.returncode == 0, out.stderr
     assert "compare: variant studies 8/8 (100%)" in out.stderr   # progress is shown
     assert "MCR bi" in out.stdout and (tmp_path / "r" / "compare.md").exists()

@@ -198,11 +198,11 @@ def test_nlp_monodromy_matches_cycle_floquet_and_finite_differences(model, defau
     cyc = optimal._cycle(model, t, X, V, FG)
     K = 6
     P = knot_matrix(t.size, K)
-    Fphi, Fjury = optimal._monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
+    Fphi, Fjury, _ = optimal._monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
     wv = 0.05 + rng.uniform(-0.01, 0.01, K)
     phi = np.asarray(Fphi(wv), dtype=float).reshape(2, 2, order="F")
     Ef = P @ wv
-    ref = cycle_floquet(model, t, cyc.p + cyc.q * Ef, Ef, (X[0], V[0])).monodromy
+    ref = cycle_floquet(model, t, cyc.p + cyc.q * Ef, Ef, (X[0], V[0]), orbit=False).monodromy
     assert np.abs(phi - ref).max() < 1e-3 * np.abs(ref).max()
     det, tr = np.asarray(Fjury(wv), dtype=float).ravel()
     assert det == pytest.approx(np.linalg.det(ref), rel=1e-3)
@@ -228,7 +228,9 @@ def test_floquet_optimum_on_the_default_bend(model, default_bend, default_compar
     assert sol.spectral_radius <= bound * (1 + optimal.VERIFY_TOLERANCE)
     np.testing.assert_allclose(np.abs(sol.floquet.multipliers), np.abs(sol.nlp_multipliers),
                                rtol=1e-3, atol=1e-4)
-    assert sol.max_deviation < 1e-4  # the activations reproduce the trajectory
+    # the activations' periodic orbit reproduces the trajectory (it may start within
+    # ORBIT_OFFSET = 1 % of the excursion of the trajectory's start; measured: 0.3 mm)
+    assert sol.max_deviation < 1e-3
     assert 0 <= sol.Ee.min() and sol.Ee.max() <= 1 and 0 <= sol.Ef.min() and sol.Ef.max() <= 1
     np.testing.assert_allclose(sol.frozen.FG_model, FG, rtol=1e-6)  # Eq. 1
     assert sol.frozen_stable_fraction < 0.5  # frozen-time unstable for most of the cycle
