@@ -14,11 +14,11 @@ from .model import FLEXORS, KNEES, Model
 from .perturb import Perturbation, perturbation_response
 from .region import activation_region
 from .result import Result
-from .simulate import cycle_floquet
+from .simulate import NoCycleError, cycle_floquet
 from .trajectories import knee_bend
 
 __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLEXORS",
-           "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet",
+           "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet", "NoCycleError",
            "Perturbation", "perturbation_response", "activation_region",
            "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
            "ArtefactError", "BackendWarning"]

@@ -379,8 +379,9 @@ def _perturbation_rows(label: str, perturbations: list) -> list[str]:
         factor = p["factor_per_cycle"]
         back = "no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s"
         note = p["failure"].split(": ", 1)[-1] if p["failure"] else ""
+        factor = "—" if factor is None or factor != factor else f"{factor:.3g}"  # None: JSON
         rows.append(f"| {label} | {p['perturbation']} | {1000 * p['peak_deviation_m']:.3g} | "
-                    f"{'—' if factor != factor else f'{factor:.3g}'} | {back} | {note} |")
+                    f"{factor} | {back} | {note} |")
     return rows
 
 
@@ -402,12 +403,18 @@ def _effort_markdown(d: dict) -> list[str]:
         def cell(row):
             if row["valid"]:
                 return f"{row['effort']:.4g} s"
-            return "— (" + ("infeasible" if "infeasible" in (row["reason"] or "")
-                            else "not valid" if row["converged"] is None
-                            else (row["status"] or "no solution")) + ")"
+            if "infeasible" in (row["reason"] or "") and row["converged"] is None:
+                why = "infeasible"
+            elif row["converged"] is None:
+                why = "not valid"
+            elif row["converged"]:
+                why = "not verified"
+            else:
+                why = f"not converged: {row['status']}"
+            return f"— ({why})"
         flo = rows["floquet"]
         extra = (f"{flo['spectral_radius']:.3g}, {flo['frozen_stable_fraction']:.0%}"
-                 if flo["valid"] else (flo["reason"] or "")[:120])
+                 if flo["valid"] else (flo["reason"] or "").replace("|", "\\|"))
         lines.append(f"| {v['label']} | {cell(rows['paper_minimum'])} | "
                      f"{cell(rows['frozen_time'])} | {cell(flo)} | {extra} |")
     optimal = [(v["label"], v["cycle"]["optimal_perturbations"]) for v in d["variants"].values()

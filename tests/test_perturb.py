@@ -9,7 +9,7 @@ import kneestab
 from kneestab import InputError
 from kneestab.cycle import reproducing_course, study
 from kneestab.perturb import Perturbation, Response, perturbation_response
-from kneestab.simulate import cycle_floquet
+from kneestab.simulate import NoCycleError, cycle_floquet
 
 
 def _coactivated(knee, flexor, Ef_level=0.05, samples=400):
@@ -113,11 +113,26 @@ def test_bad_response_arguments(mcr_bi):
 
 
 def test_cycle_floquet_refuses_a_motion_that_is_not_a_cycle(mcr_bi):
-    """With 3 % less extensor activation than Eq. 1 asks for, the motion does not close after
-    one period: its monodromy matrix decides nothing, so there is no verdict."""
+    """With 3 % less extensor activation than Eq. 1 asks for, the motion from the trajectory's
+    start does not close and no periodic orbit is near it: there is no verdict. Asked for the
+    monodromy of that motion as it is (orbit=False), the same refusal."""
     m, t, X, V, FG, Ee, Ef = mcr_bi
-    with pytest.raises(InputError, match="does not return after one period"):
+    with pytest.raises(NoCycleError, match="no periodic orbit near x0"):
         cycle_floquet(m, t, 0.97 * Ee, Ef, (X[0], V[0]))
+    with pytest.raises(InputError, match="does not return after one period"):
+        cycle_floquet(m, t, 0.97 * Ee, Ef, (X[0], V[0]), orbit=False)
+
+
+def test_cycle_floquet_finds_the_periodic_orbit(mcr_bi):
+    """Newton on x(T) = x(0): the orbit closes to the tolerance, starts a hair off the
+    trajectory's first state, and its multipliers equal those of the motion from there."""
+    m, t, X, V, FG, Ee, Ef = mcr_bi
+    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+    excursion = np.array([np.ptp(X), np.ptp(V)])
+    assert np.all(np.abs(flo.closure) <= 1e-6 * excursion)
+    assert 0 < np.abs(flo.offset / excursion).max() < 0.01 and flo.newton_steps >= 1
+    again = cycle_floquet(m, t, Ee, Ef, flo.start, orbit=False)
+    np.testing.assert_allclose(again.multipliers, flo.multipliers, rtol=1e-6)
 
 
 def test_reproducing_course_is_the_minimal_solution_where_that_is_valid():
