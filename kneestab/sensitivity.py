@@ -406,12 +406,13 @@ def floquet_sensitivities(model, t, Ee, Ef, x0, *, parameters=None) -> FloquetSe
     dPhi/dp: adjoint sensitivities of the variational equations (``.casadi`` dynamics,
     parameters symbolic) plus one jump term per crossing of a force-length corner (module
     docstring, ``monodromy_jump_terms``); ``crossings`` lists them. ``value`` and
-    ``multipliers`` are ``cycle_floquet``'s. Raises ``IntegrationError`` if CVODES fails and
-    ``InputError`` as ``cycle_floquet`` does.
+    ``multipliers`` are ``cycle_floquet(..., orbit=False)``'s: of the motion from the given
+    x0 (pass a periodic orbit's start, ``cycle_floquet(...).start``). Raises
+    ``IntegrationError`` if CVODES fails and ``InputError`` as ``cycle_floquet`` does.
     """
     import casadi as ca
     names = parameter_names(model, parameters)
-    flo = cycle_floquet(model, t, Ee, Ef, x0)        # validates, checks closure, Phi, mu
+    flo = cycle_floquet(model, t, Ee, Ef, x0, orbit=False)  # validates; Phi, mu at x0
     x0 = np.asarray(x0, dtype=float)
     act = Activations(t, Ee, Ef, periodic=True)
     P, full, p0 = _symbolic_parameters(model, names)

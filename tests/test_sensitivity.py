@@ -169,8 +169,10 @@ def test_monodromy_gradient_equals_central_differences(cycle):
     for name in FLOQUET_PARAMETERS:
         p = model.params[name]
         h = 1e-4 * abs(p)
-        up = cycle_floquet(model.with_params(**{name: p + h}), t, Ee, Ef, x0).monodromy
-        down = cycle_floquet(model.with_params(**{name: p - h}), t, Ee, Ef, x0).monodromy
+        up = cycle_floquet(model.with_params(**{name: p + h}), t, Ee, Ef, x0,
+                           orbit=False).monodromy
+        down = cycle_floquet(model.with_params(**{name: p - h}), t, Ee, Ef, x0,
+                             orbit=False).monodromy
         fd = (up - down) / (2 * h)
         ad = sens.monodromy_gradient[name]
         if name == "stiffness_margin":   # only the minimal activations use it
@@ -190,7 +192,7 @@ def test_spectral_radius_gradient_equals_central_differences(cycle):
     multipliers' condition number ~1e2) adds ~1e-6/0.02 = 5e-5. Observed <= 7e-4, tolerance
     3e-3."""
     model, t, Ee, Ef, x0, sens = cycle
-    flo = cycle_floquet(model, t, Ee, Ef, x0)
+    flo = cycle_floquet(model, t, Ee, Ef, x0, orbit=False)
     assert sens.value == flo.spectral_radius and sens.differentiable
     np.testing.assert_array_equal(sens.multipliers, flo.multipliers)
     for name in FLOQUET_PARAMETERS:
@@ -200,8 +202,8 @@ def test_spectral_radius_gradient_equals_central_differences(cycle):
             continue
         p = model.params[name]
         h = 0.01 * sens.value / abs(ad)
-        up = cycle_floquet(model.with_params(**{name: p + h}), t, Ee, Ef, x0)
-        down = cycle_floquet(model.with_params(**{name: p - h}), t, Ee, Ef, x0)
+        up = cycle_floquet(model.with_params(**{name: p + h}), t, Ee, Ef, x0, orbit=False)
+        down = cycle_floquet(model.with_params(**{name: p - h}), t, Ee, Ef, x0, orbit=False)
         fd = (up.spectral_radius - down.spectral_radius) / (2 * h)
         assert abs(ad - fd) <= 3e-3 * abs(ad), f"{name}: AD {ad:.8g}, central diff. {fd:.8g}"
         # rho = |mu_1| with mu_1 real and negative here: d rho = -d mu_1

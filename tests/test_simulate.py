@@ -36,7 +36,7 @@ def test_monodromy_equals_finite_differences_of_end_states(cycle):
     at h = 1e-4) against the end states' integration noise (~1e-8 / h)."""
     m, t, X, V, Ee, Ef = cycle
     T = t[-1] + (t[1] - t[0])
-    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]), orbit=False)
     h, cols = 3e-5, []
     for dx in (np.array([h, 0.0]), np.array([0.0, h])):
         up = simulate(m, t, Ee, Ef, np.array([X[0], V[0]]) + dx, T, samples=1)
