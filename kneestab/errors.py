@@ -27,3 +27,28 @@ class ArtefactError(KneestabError, RuntimeError):
 
 class BackendWarning(UserWarning):
     """The compiled kernels are unavailable; CasADi's interpreter is used instead."""
+
+
+def _number(name: str, value, error: type) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name} must be a number, got {value!r}") from None
+
+
+def finite(name: str, value, error: type = InputError) -> float:
+    """``value`` as a finite float, or ``error`` naming ``name``."""
+    import math
+    x = _number(name, value, error)
+    if not math.isfinite(x):
+        raise error(f"{name} must be finite, got {x}")
+    return x
+
+
+def positive(name: str, value, error: type = InputError) -> float:
+    """``value`` as a finite float > 0, or ``error`` naming ``name``."""
+    import math
+    x = _number(name, value, error)
+    if not (math.isfinite(x) and x > 0):
+        raise error(f"{name} must be finite and > 0, got {x}")
+    return x

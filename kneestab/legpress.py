@@ -53,7 +53,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import backend as _backend
-from .errors import InputError, ParameterError, RangeError
+from .errors import InputError, ParameterError, RangeError, finite
 from .floquet import IntegrationError
 from .trials import KINDS, LegPressTrial
 
@@ -123,16 +123,6 @@ def fitted_names() -> list[str]:
 TRIAL_PARAMETERS = ("load_mass", "inclination", "initial_activation")
 
 
-def _number(name: str, value, error=ParameterError) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise error(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise error(f"{name} must be finite, got {x}")
-    return x
-
-
 def _subject_values(params: Mapping | None, what: str = "params") -> dict[str, float]:
     """Defaults updated by ``params`` (subject parameters only), checked."""
     info = parameter_info()
@@ -146,7 +136,7 @@ def _subject_values(params: Mapping | None, what: str = "params") -> dict[str, f
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise ParameterError(f"unknown leg-press parameter {name!r}{hint}; known: "
                                  f"{', '.join(n for n in info if n not in TRIAL_PARAMETERS)}")
-        values[name] = _number(f"parameter {name}", value)
+        values[name] = finite(f"parameter {name}", value, ParameterError)
     for name, x in values.items():
         domain = info[name]["domain"]
         if (domain == "positive" and x <= 0) or (domain == "nonnegative" and x < 0):
@@ -229,10 +219,10 @@ def holding_activation(X0: float, load_mass: float, inclination: float,
 def _trial_arguments(load_mass, inclination, kind):
     if kind not in KINDS:
         raise InputError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    load_mass = _number("load_mass", load_mass, InputError)
+    load_mass = finite("load_mass", load_mass, InputError)
     if load_mass <= 0:
         raise InputError(f"load_mass must be > 0 kg, got {load_mass}")
-    inclination = _number("inclination", inclination, InputError)
+    inclination = finite("inclination", inclination, InputError)
     if not 0 <= inclination <= math.pi / 2:
         raise InputError(f"inclination must be in [0, pi/2] rad (0 horizontal, pi/2 vertical), "
                          f"got {inclination:g} rad; give radians, not degrees")
@@ -291,9 +281,9 @@ def simulate_legpress(params: Mapping | None, load_mass: float, inclination: flo
     """
     load_mass, inclination = _trial_arguments(load_mass, inclination, kind)
     values = _subject_values(params)
-    duration = _number("duration", duration, InputError)
-    rate = _number("rate", rate, InputError)
-    X0 = _number("X0", X0, InputError)
+    duration = finite("duration", duration, InputError)
+    rate = finite("rate", rate, InputError)
+    X0 = finite("X0", X0, InputError)
     if duration <= 0 or rate <= 0:
         raise InputError(f"duration and rate must be > 0, got {duration}, {rate}")
     n = int(math.floor(duration * rate + 1e-9)) + 1
@@ -304,7 +294,7 @@ def simulate_legpress(params: Mapping | None, load_mass: float, inclination: flo
     _check_range("X0", np.array([X0]), lo, hi)
     if X_end is None:
         X_end = DEFAULT_END_FRACTION * hi
-    X_end = _number("X_end", X_end, InputError)
+    X_end = finite("X_end", X_end, InputError)
     if kind == "concentric":
         _check_range("X_end", np.array([X_end]), lo, hi)
         if X_end <= X0:
@@ -766,7 +756,7 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
     if isinstance(max_iterations, bool) or not (
             isinstance(max_iterations, (int, np.integer)) and max_iterations >= 1):
         raise InputError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
-    confidence = _number("confidence", confidence, InputError)
+    confidence = finite("confidence", confidence, InputError)
     if not 0 < confidence < 1:
         raise InputError(f"confidence must be in (0, 1), got {confidence}")
     sd_given = _noise_pair(noise)

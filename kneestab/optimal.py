@@ -83,7 +83,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .errors import InputError, KneestabError
+from .errors import InputError, KneestabError, positive
 from .floquet import IntegrationError
 from .region import activation_region
 from .result import runs
@@ -384,16 +384,6 @@ def _progress(progress) -> ProgressFn | None:
         raise InputError(f"progress must be None, True or callable(iteration, objective, "
                          f"infeasibility), got {progress!r}")
     return progress
-
-
-def _positive(name: str, value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise InputError(f"{name} must be finite and > 0, got {value}")
-    return value
 
 
 # --- IPOPT plumbing --------------------------------------------------------------------------
@@ -783,8 +773,8 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     """
     import casadi as ca
     t_build = time.perf_counter()
-    bound = _positive("bound", bound)
-    tolerance = _positive("tolerance", tolerance)
+    bound = positive("bound", bound)
+    tolerance = positive("tolerance", tolerance)
     progress = _progress(progress)
     ipopt = {**_FLOQUET_IPOPT, **_options(options)}
     cyc = _cycle(model, t, X, V, FG)

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, positive
 
 #: Default cut-offs (Hz). Markers 6 Hz: knee bends run at about 1.5 Hz [paper], so X carries
 #: its first three harmonics (<= 4.5 Hz) below 6 Hz, the usual cut-off for marker trajectories
@@ -55,16 +55,6 @@ def _vector(name: str, x, *, min_size: int = 1) -> np.ndarray:
         i = int(np.argmax(bad))
         raise InputError(f"{name}[{i}] = {a[i]} is not finite")
     return a
-
-
-def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"{name} must be finite and > 0, got {value!r}")
-    return v
 
 
 def _time(t, n: int | None = None, name: str = "t") -> np.ndarray:
@@ -122,8 +112,8 @@ def resample(t, y, t_new, *, method: str = "linear") -> np.ndarray:
 
 def _butter(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
     from scipy.signal import butter
-    rate = _positive("rate", rate)
-    cutoff = _positive("cutoff", cutoff)
+    rate = positive("rate", rate)
+    cutoff = positive("cutoff", cutoff)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 12:
         raise InputError(f"order must be an integer from 1 to 12, got {order!r}")
     nyquist = rate / 2
@@ -219,7 +209,7 @@ def force_consistency(t, FG, A, mass: float, *, g: float = 9.81, trim: float = 0
     t = _time(t, FG.size)
     if A.size != FG.size:
         raise InputError(f"A has length {A.size}, but FG has length {FG.size}")
-    mass, g = _positive("mass", mass), _positive("g", g)
+    mass, g = positive("mass", mass), positive("g", g)
     trim = float(trim)
     if not (math.isfinite(trim) and trim >= 0):
         raise InputError(f"trim must be >= 0 s, got {trim!r}")
@@ -306,7 +296,7 @@ def knee_bend_kinematics(trial, cutoff_markers: float = CUTOFF_MARKERS,
     V, A = derivatives(t, Xf)
     FGf = lowpass(FG, rate, cutoff_force, order)
     FG_same_band = lowpass(FG, rate, cutoff_markers, order)
-    mass = _positive("mass", trial.mass)
+    mass = positive("mass", trial.mass)
     report = force_consistency(t, FG_same_band, A, mass, g=g, trim=trim,
                                max_relative=max_relative, min_correlation=min_correlation)
     return Kinematics(t, Xf, V, A, FGf, mass * (A + g), mass, rate, float(cutoff_markers),
@@ -337,8 +327,8 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
         if not span > 0:
             raise InputError("X is constant: no knee bends to detect")
         prominence = 0.3 * span
-    prominence = _positive("prominence", prominence)
-    min_period = _positive("min_period", min_period)
+    prominence = positive("prominence", prominence)
+    min_period = positive("min_period", min_period)
     step = (t[-1] - t[0]) / (t.size - 1)
     distance = max(1, int(round(min_period / step)))
     peaks, _ = find_peaks(-X if at == "min" else X, prominence=prominence, distance=distance)
@@ -425,7 +415,7 @@ def best_interval(envelope, rate: float, duration: float, *, t0: float = 0.0
     """The window (start, stop) in s of length ``duration`` with the highest mean envelope
     (the plateau of a maximum voluntary contraction)."""
     env = _vector("envelope", envelope)
-    rate, duration = _positive("rate", rate), _positive("duration", duration)
+    rate, duration = positive("rate", rate), positive("duration", duration)
     w = int(round(duration * rate)) + 1
     if w > env.size:
         raise InputError(f"duration {duration:g} s is longer than the recording "
@@ -475,7 +465,7 @@ def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
     Use the same envelope options (cut-off, high-pass) for the trial and the MVC recording.
     """
     env = _vector("envelope", envelope)
-    mvc = _positive("mvc_amplitude", mvc_amplitude)
+    mvc = positive("mvc_amplitude", mvc_amplitude)
     return 100.0 * env / mvc
 
 

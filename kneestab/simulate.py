@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import backend as _backend
-from .errors import InputError
+from .errors import InputError, positive
 from .floquet import FloquetResult, IntegrationError
 from .trajectories import cycle_duration
 
@@ -193,22 +193,12 @@ def _state(x0) -> np.ndarray:
     return x0
 
 
-def _positive(name: str, value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise InputError(f"{name} must be finite and > 0, got {value}")
-    return value
-
-
 def simulate(model, t, Ee, Ef, x0, duration: float, *, periodic: bool = True,
              samples: int = 400, t0: float | None = None) -> Simulation:
     """Simulate Eq. 10 from ``x0 = (X, V)`` for ``duration`` seconds with the activations
     ``Ee``, ``Ef`` given on the grid ``t`` (periodic repetition when ``periodic``); returns
     ``samples`` + 1 states equally spaced in time, the first one ``x0``."""
-    duration = _positive("duration", duration)
+    duration = positive("duration", duration)
     x0 = _state(x0)
     if int(samples) < 1:
         raise InputError(f"samples must be >= 1, got {samples}")
