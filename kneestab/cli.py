@@ -317,7 +317,7 @@ def main(argv=None) -> int:
                          "Writes parameters.toml (readable by analyze --params), fit.md, "
                          "fit.json and fit.png into --out. Exit status 3 if the fit did not "
                          "converge.")
-    fit.add_argument("trials", nargs="+", help="leg-press trials (.csv)")
+    fit.add_argument("trials", nargs="+", help="leg-press trials (.csv or .c3d)")
     fit.add_argument("--params", help="parameter file with the subject's hinge geometry (lo, lu, "
                      "ko, ku, r) and optional starting values")
     fit.add_argument("--out", default="out/fit", help="output folder (default out/fit)")

@@ -2,9 +2,9 @@
 
 The subject is synthetic, made by kneestab itself from the default parameters with noise
 (``make_subject``; ``python -m kneestab.demo`` regenerates the shipped files in
-``kneestab/demo_data/``): three leg-press trials (25 kg and 85 kg concentric, one isometric),
-a knee-bend trial with EMG of an extensor and a flexor (CSV and C3D), and an MVC recording of
-each muscle. Because the EMG is generated from the model's own activations, its agreement
+``kneestab/demo_data/``): three leg-press trials (25 kg and 85 kg concentric, one isometric)
+and a knee-bend trial with EMG of an extensor and a flexor, each in CSV and C3D, and an MVC
+recording of each muscle. Because the EMG is generated from the model's own activations, its agreement
 with the prediction shows the pipeline working, not the model being right.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ def make_subject(out) -> dict[str, Path]:
     from . import legpress, synthetic
     from .model import Model
     from .paramfile import write_params
-    from .trials import write_csv, write_emg_csv, write_knee_bend_c3d
+    from .trials import write_csv, write_emg_csv, write_knee_bend_c3d, write_leg_press_c3d
 
     out = Path(out)
     paths = {}
@@ -45,6 +45,7 @@ def make_subject(out) -> dict[str, Path]:
             1.0 if kind == "isometric" else 1.5, SUBJECT["rate_legpress"], kind=kind,
             noise=(SUBJECT["noise_force"], SUBJECT["noise_position"]), seed=seed, name=name)
         paths[name] = write_csv(trial, out / f"{name}.csv", precision=7, skip_arrays=True)
+        paths[f"{name}_c3d"] = write_leg_press_c3d(trial, out / f"{name}.c3d", skip_arrays=True)
     model = Model(*ANALYSIS_VARIANT, m=SUBJECT["mass"])
     bends = synthetic.knee_bend_trial(model, cycles=SUBJECT["cycles"],
                                       rate=SUBJECT["rate_bends"], seed=7, name="bends")

@@ -5,11 +5,14 @@ strictly increasing time base.
 
 Readers (README: Measured trials)
 ---------------------------------
-``read_trial(path, **options)`` dispatches on the extension (``.csv`` / ``.c3d``) and, for CSV,
-on the content: a ``force_z`` column makes a knee-bend trial, a ``force`` column a leg-press
-trial. ``read_knee_bend_csv``, ``read_leg_press_csv``, ``read_emg_csv`` (an MVC recording) and
-``read_knee_bend_c3d`` can be called directly. Writers: ``write_csv`` (both trial kinds),
-``write_emg_csv`` and ``write_knee_bend_c3d``. Every file is written atomically.
+``read_trial(path, **options)`` dispatches on the extension (``.csv`` / ``.c3d``) and on the
+content: in CSV a ``force_z`` column makes a knee-bend trial, a ``force`` column a leg-press
+trial; a C3D with a ``LEGPRESS`` parameter group (or read with ``load_mass=``,
+``inclination_deg=`` or ``kind=``) is a leg-press trial, any other C3D a knee bend.
+``read_knee_bend_csv``, ``read_leg_press_csv``, ``read_emg_csv`` (an MVC recording),
+``read_knee_bend_c3d`` and ``read_leg_press_c3d`` can be called directly. Writers:
+``write_csv`` (both trial kinds), ``write_emg_csv``, ``write_knee_bend_c3d`` and
+``write_leg_press_c3d``. Every file is written atomically.
 
 CSV: comma-separated, one header row of column names; ``# key: value`` comment lines before it
 are metadata (numbers parsed as int or float, ``true``/``false`` as bool, everything else kept
@@ -35,6 +38,7 @@ frame (C3D). ``check_range(trial, model)`` (or ``model=`` to a reader) also chec
 from __future__ import annotations
 
 import csv
+import inspect
 import math
 import os
 import re
@@ -63,6 +67,7 @@ ANKLE_LABELS = ("ANKLE", "ANK", "LANK", "RANK", "L_ANK", "R_ANK", "LANKLE", "RAN
 FORCE_LABELS = ("Fz", "force_z", "FG", "Fz1", "Force.Fz", "Force.Fz1")
 
 _MARKERS = ("hip_x", "hip_z", "ankle_x", "ankle_z")
+_LEG_PRESS_ONLY = ("load_mass", "inclination_deg", "kind")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 _META = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*:\s*(.*?)\s*$")
 _INT = re.compile(r"^[+-]?\d+$")
@@ -192,14 +197,30 @@ def read_trial(path, **options):
     """Read a trial, choosing the reader by extension and content.
 
     ``.csv``: ``force_z`` column -> :func:`read_knee_bend_csv`, ``force`` column ->
-    :func:`read_leg_press_csv`. ``.c3d``: :func:`read_knee_bend_c3d` (``options`` are passed
-    on, e.g. ``hip=``, ``ankle=``, ``force=``, ``emg=``, ``mass=``). ``model=`` checks X
-    against ``model.valid_range`` (:func:`check_range`).
+    :func:`read_leg_press_csv`. ``.c3d``: :func:`read_leg_press_c3d` if the file has a
+    ``LEGPRESS`` parameter group or ``load_mass=``, ``inclination_deg=`` or ``kind=`` is given,
+    else :func:`read_knee_bend_c3d` (``options`` are passed on, e.g. ``hip=``, ``ankle=``,
+    ``force=``, ``emg=``, ``mass=``; the file is read once). ``model=`` checks X against
+    ``model.valid_range`` (:func:`check_range`).
     """
     path = Path(path)
     ext = path.suffix.lower()
     if ext == ".c3d":
-        return read_knee_bend_c3d(path, **options)
+        data = _load_c3d(path)
+        leg_press = (LEG_PRESS_GROUP in data.params
+                     or any(options.get(k) is not None for k in _LEG_PRESS_ONLY))
+        reader = read_leg_press_c3d if leg_press else read_knee_bend_c3d
+        allowed = set(inspect.signature(reader).parameters) - {"path"}
+        unknown = set(options) - allowed
+        if unknown:
+            what = ("a leg-press trial (LEGPRESS parameter group or load_mass=/"
+                    "inclination_deg=/kind= given)" if leg_press else
+                    "a knee-bend trial (no LEGPRESS parameter group)")
+            raise InputError(f"{path}: option(s) {', '.join(sorted(unknown))} do not apply: "
+                             f"the file is read as {what}; options: {', '.join(sorted(allowed))}")
+        if leg_press:
+            return _leg_press_from_c3d(data, **options)
+        return _knee_bend_from_c3d(data, **options)
     if ext != ".csv":
         raise TrialError(f"unknown trial format {path.suffix or '(no extension)'!r}; "
                          "expected .csv or .c3d", file=path)
@@ -832,13 +853,33 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
     Missing markers (NaN or negative residual) or analog NaN, unknown labels or units, and
     X outside :data:`PLAUSIBLE_X` raise :class:`TrialError` naming file, label and frame.
     """
+    data = _load_c3d(path)
+    return _knee_bend_from_c3d(data, hip=hip, ankle=ankle, force=force, platform=platform,
+                               emg=emg, emg_prefix=emg_prefix, mass=mass, vertical=vertical,
+                               horizontal=horizontal, force_sign=force_sign, rate=rate,
+                               name=name, model=model)
+
+
+# --- C3D reading: shared pieces ----------------------------------------------------------------
+@dataclass
+class _C3DData:
+    """One C3D file as loaded by ezc3d (read once, then handed to the trial readers)."""
+    path: Path
+    c3d: object
+    params: object
+    pts: np.ndarray
+    residuals: np.ndarray
+    analogs: np.ndarray
+    first_frame: int
+
+
+def _load_c3d(path) -> _C3DData:
     ezc3d = _ezc3d()
     path = Path(path)
-    spath = str(path)
     if not path.is_file():
         raise TrialError("no such file" if not path.exists() else "is not a file", file=path)
     try:
-        c3d = ezc3d.c3d(spath)
+        c3d = ezc3d.c3d(str(path))
         params = c3d["parameters"]
         pts = np.asarray(c3d["data"]["points"], dtype=float)
         residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
@@ -847,11 +888,22 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
     except Exception as exc:  # ezc3d raises OSError/ValueError/RuntimeError on bad files
         raise TrialError(f"is not a readable C3D file ({type(exc).__name__}: {exc})",
                          file=path) from None
-    h_axis, v_axis = _axis(horizontal, "horizontal"), _axis(vertical, "vertical")
-    if h_axis == v_axis:
-        raise InputError("horizontal and vertical must be different axes")
+    return _C3DData(path, c3d, params, pts, residuals, analogs, first_frame)
 
-    # markers
+
+@dataclass
+class _Points:
+    rate: float
+    labels: list
+    n_frames: int
+    i_hip: int
+    i_ank: int
+    hip: np.ndarray      # 3 x frames, m (NaN where the residual marks the marker invalid)
+    ankle: np.ndarray
+
+
+def _c3d_points(data: _C3DData, hip, ankle) -> _Points:
+    path, params, pts, residuals = data.path, data.params, data.pts, data.residuals
     point_rate = float(np.ravel(_param(params, "POINT", "RATE", [0.0]))[0])
     labels = _labels(params, "POINT")
     n_frames = pts.shape[2] if pts.ndim == 3 else 0
@@ -868,34 +920,140 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
     i_ank = _pick(path, labels, ankle, ANKLE_LABELS, "ankle", "ankle")
     if i_hip == i_ank:
         raise TrialError("hip and ankle are the same marker", file=path, label=labels[i_hip])
-    marker = {}
+    xyz = {}
     for key, i in (("hip", i_hip), ("ankle", i_ank)):
-        xyz = pts[:3, i, :] * scale
+        m = pts[:3, i, :] * scale
         if residuals.shape[:2] == (1, pts.shape[1]):
-            xyz = np.where(residuals[0, i] < 0, np.nan, xyz)
-        for axis in (h_axis, v_axis):
-            _gap_error(path, xyz[axis], labels[i], first_frame)
-        marker[key] = xyz
-    X_frames = np.hypot(marker["hip"][h_axis] - marker["ankle"][h_axis],
-                        marker["hip"][v_axis] - marker["ankle"][v_axis])
-    t_frames = (first_frame + np.arange(n_frames)) / point_rate
+            m = np.where(residuals[0, i] < 0, np.nan, m)
+        xyz[key] = m
+    return _Points(point_rate, labels, n_frames, i_hip, i_ank, xyz["hip"], xyz["ankle"])
 
-    # analogs
+
+@dataclass
+class _Analogs:
+    labels: list
+    units: list
+    n: int              # analog samples
+    rate: float
+    ratio: int          # analog samples per frame (0: no analog data)
+    listing: str
+
+
+def _c3d_analogs(data: _C3DData, n_frames: int) -> _Analogs:
+    params, analogs = data.params, data.analogs
     a_labels = _labels(params, "ANALOG")
     a_units = [str(u).strip() for u in (_param(params, "ANALOG", "UNITS", []) or [])]
     a_units += [""] * (len(a_labels) - len(a_units))
     n_analog = analogs.shape[2] if analogs.ndim == 3 and analogs.shape[1] else 0
     analog_rate = float(np.ravel(_param(params, "ANALOG", "RATE", [0.0]))[0]) if n_analog else 0.0
-    a_listing = ", ".join(repr(s) for s in a_labels) or "(none)"
+    listing = ", ".join(repr(s) for s in a_labels) or "(none)"
     if n_analog:
         ratio = n_analog // n_frames
         if ratio < 1 or ratio * n_frames != n_analog:
             raise TrialError(f"has {n_analog} analog samples for {n_frames} frames; expected a "
-                             "whole number per frame", file=path)
+                             "whole number per frame", file=data.path)
     else:
         ratio = 0
-    details = {"hip": labels[i_hip], "ankle": labels[i_ank], "point_rate": point_rate,
-               "analog_rate": analog_rate, "plane": f"{horizontal}{vertical}"}
+    return _Analogs(a_labels, a_units, n_analog, analog_rate, ratio, listing)
+
+
+def _c3d_platform(data: _C3DData, an: _Analogs, platform, what: str) -> np.ndarray:
+    """Force (N, lab frame, 3 x analog samples) of force platform ``platform`` (1-based)."""
+    path = data.path
+    if not an.n:
+        raise TrialError(f"has no analog data, so no force platform; the {what} is required",
+                         file=path)
+    used = _plates_used(data.params)
+    if used < 1:
+        raise TrialError(f"has no force platform (FORCE_PLATFORM:USED = 0); give the {what} "
+                         f"as force=<analog label>; analog labels: {an.listing}", file=path)
+    if not 1 <= int(platform) <= used:
+        raise TrialError(f"platform {platform} requested, but the file has {used} force "
+                         "platform(s) (numbered from 1)", file=path)
+    ezc3d = _ezc3d()
+    try:
+        plates = ezc3d.ezc3d.ForcePlatforms(data.c3d.c3d_swig).forcePlatforms()
+        plate = ezc3d.c3d.PlatForm(plates[int(platform) - 1])
+    except Exception as exc:
+        raise TrialError(f"force platform {platform} cannot be read "
+                         f"({type(exc).__name__}: {exc})", file=path) from None
+    f_scale = _unit_factor(path, plate["unit_force"], _FORCE_UNITS, "force platform",
+                           f"platform {platform}", "n")
+    return np.asarray(plate["force"], dtype=float) * f_scale
+
+
+def _c3d_analog_force(data: _C3DData, an: _Analogs, force) -> tuple[np.ndarray, str]:
+    if not an.n:
+        raise TrialError("has no analog channels; force must name one", file=data.path,
+                         label=str(force))
+    j = _pick(data.path, an.labels, str(force), (), "force analog", "force")
+    f_scale = _unit_factor(data.path, an.units[j], _FORCE_UNITS, "force", an.labels[j], "n")
+    return data.analogs[0, j] * f_scale, an.labels[j]
+
+
+def _signed(F_raw: np.ndarray, force_sign) -> tuple[np.ndarray, float]:
+    if force_sign == "auto":
+        sign = 1.0 if np.median(F_raw) >= 0 else -1.0
+    elif force_sign in (1, -1):
+        sign = float(force_sign)
+    else:
+        raise InputError(f"force_sign must be 'auto', 1 or -1, got {force_sign!r}")
+    return sign * F_raw, sign
+
+
+def _time_base(rate, data: _C3DData, pt: _Points, an: _Analogs, X_frames, channels: dict):
+    """One time base: t, X and the analog ``channels`` (module docstring, ``rate=``)."""
+    first_frame, ratio = data.first_frame, an.ratio
+    t_frames = (first_frame + np.arange(pt.n_frames)) / pt.rate
+    if rate == "analog" and an.n:
+        n = (pt.n_frames - 1) * ratio + 1
+        t = (first_frame + np.arange(n) / ratio) / pt.rate
+        from .processing import resample
+        X = resample(t_frames, X_frames, t, method="cubic")
+        X[::ratio] = X_frames          # exact at the frames
+        out = {k: v[:n].copy() for k, v in channels.items()}
+    elif rate in ("points", "analog"):
+        t, X = t_frames, X_frames
+        out = {k: (v[::ratio].copy() if ratio else v) for k, v in channels.items()}
+    else:
+        raise InputError(f"rate must be 'analog' or 'points', got {rate!r}")
+    return t, X, out
+
+
+def _c3d_metadata(params) -> dict:
+    metadata = {}
+    entries = _param(params, "KNEESTAB", "METADATA", []) if "KNEESTAB" in params else []
+    for entry in entries or []:
+        m = _META.match(str(entry))
+        if m:
+            metadata[m.group(1)] = _parse_value(m.group(2))
+    return metadata
+
+
+def _knee_bend_from_c3d(data: _C3DData, *, hip=None, ankle=None, force="auto", platform=1,
+                        emg="auto", emg_prefix="EMG", mass=None, vertical="z", horizontal="x",
+                        force_sign="auto", rate="analog", name=None,
+                        model=None) -> KneeBendTrial:
+    path, params, analogs, first_frame = data.path, data.params, data.analogs, data.first_frame
+    spath = str(path)
+    h_axis, v_axis = _axis(horizontal, "horizontal"), _axis(vertical, "vertical")
+    if h_axis == v_axis:
+        raise InputError("horizontal and vertical must be different axes")
+
+    # markers
+    pt = _c3d_points(data, hip, ankle)
+    labels = pt.labels
+    for m, i in ((pt.hip, pt.i_hip), (pt.ankle, pt.i_ank)):
+        for axis in (h_axis, v_axis):
+            _gap_error(path, m[axis], labels[i], first_frame)
+    X_frames = np.hypot(pt.hip[h_axis] - pt.ankle[h_axis], pt.hip[v_axis] - pt.ankle[v_axis])
+    t_frames = (first_frame + np.arange(pt.n_frames)) / pt.rate
+
+    # analogs
+    an = _c3d_analogs(data, pt.n_frames)
+    a_labels, a_units, ratio = an.labels, an.units, an.ratio
+    details = {"hip": labels[pt.i_hip], "ankle": labels[pt.i_ank], "point_rate": pt.rate,
+               "analog_rate": an.rate, "plane": f"{horizontal}{vertical}"}
 
     if force == "auto":
         if _plates_used(params) > 0:
@@ -905,49 +1063,18 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
             if not hits:
                 raise TrialError("has no force platform and no analog channel labelled "
                                  f"{', '.join(FORCE_LABELS)}; give the vertical force as "
-                                 f"force=<analog label>; analog labels: {a_listing}", file=path)
+                                 f"force=<analog label>; analog labels: {an.listing}",
+                                 file=path)
             force = hits[0]
     if force == "platform":
-        if not n_analog:
-            raise TrialError("has no analog data, so no force platform; the vertical force "
-                             "is required", file=path)
-        used = _plates_used(params)
-        if used < 1:
-            raise TrialError("has no force platform (FORCE_PLATFORM:USED = 0); give the "
-                             f"vertical force as force=<analog label>; analog labels: "
-                             f"{a_listing}", file=path)
-        if not 1 <= int(platform) <= used:
-            raise TrialError(f"platform {platform} requested, but the file has {used} force "
-                             "platform(s) (numbered from 1)", file=path)
-        try:
-            plates = ezc3d.ezc3d.ForcePlatforms(c3d.c3d_swig).forcePlatforms()
-            plate = ezc3d.c3d.PlatForm(plates[int(platform) - 1])
-        except Exception as exc:
-            raise TrialError(f"force platform {platform} cannot be read "
-                             f"({type(exc).__name__}: {exc})", file=path) from None
-        f_scale = _unit_factor(path, plate["unit_force"], _FORCE_UNITS, "force platform",
-                               f"platform {platform}", "n")
-        F_raw = np.asarray(plate["force"], dtype=float)[v_axis] * f_scale
+        F_raw = _c3d_platform(data, an, platform, "vertical force")[v_axis]
         force_label = f"platform {platform}"
         details["force"] = f"force platform {platform}, {vertical} component"
     else:
-        if not n_analog:
-            raise TrialError("has no analog channels; force must name one", file=path,
-                             label=str(force))
-        j = _pick(path, a_labels, str(force), (), "force analog", "force")
-        f_scale = _unit_factor(path, a_units[j], _FORCE_UNITS, "force", a_labels[j], "n")
-        F_raw = analogs[0, j] * f_scale
-        force_label = a_labels[j]
-        details["force"] = f"analog {a_labels[j]!r}"
+        F_raw, force_label = _c3d_analog_force(data, an, force)
+        details["force"] = f"analog {force_label!r}"
     _gap_error(path, F_raw, force_label, first_frame, ratio, "force")
-    if force_sign == "auto":
-        sign = 1.0 if np.median(F_raw) >= 0 else -1.0
-    elif force_sign in (1, -1):
-        sign = float(force_sign)
-    else:
-        raise InputError(f"force_sign must be 'auto', 1 or -1, got {force_sign!r}")
-    details["force_sign"] = sign
-    F_raw = sign * F_raw
+    F_raw, details["force_sign"] = _signed(F_raw, force_sign)
 
     channels = {}
     if emg == "auto":
@@ -977,29 +1104,14 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
     details["emg"] = ", ".join(f"{m}={a_labels[j]}" for m, j in channels.items())
 
     # one time base
-    if rate == "analog" and n_analog:
-        n = (n_frames - 1) * ratio + 1
-        t = (first_frame + np.arange(n) / ratio) / point_rate
-        from .processing import resample
-        X = resample(t_frames, X_frames, t, method="cubic")
-        X[::ratio] = X_frames          # exact at the frames
-        FG = F_raw[:n].copy()
-        emg_out = {m: v[:n].copy() for m, v in emg_raw.items()}
-    elif rate in ("points", "analog"):
-        t, X = t_frames, X_frames
-        FG = F_raw[::ratio].copy() if ratio else F_raw
-        emg_out = {m: v[::ratio].copy() for m, v in emg_raw.items()}
-    else:
-        raise InputError(f"rate must be 'analog' or 'points', got {rate!r}")
+    t, X, out = _time_base(rate, data, pt, an, X_frames,
+                           {"": F_raw, **{f"emg {m}": v for m, v in emg_raw.items()}})
+    FG = out.pop("")
+    emg_out = {k[4:]: v for k, v in out.items()}
     details["rate"] = rate
 
     # metadata and mass
-    metadata = {}
-    entries = _param(params, "KNEESTAB", "METADATA", []) if "KNEESTAB" in params else []
-    for entry in entries or []:
-        m = _META.match(str(entry))
-        if m:
-            metadata[m.group(1)] = _parse_value(m.group(2))
+    metadata = _c3d_metadata(params)
     file_mass = None
     if "SUBJECT" in params and "MASS" in params["SUBJECT"]:
         values = np.ravel(_param(params, "SUBJECT", "MASS", []))
@@ -1021,10 +1133,185 @@ def read_knee_bend_c3d(path, *, hip: str | None = None, ankle: str | None = None
         raise TrialError(f"mass must be > 0 kg, got {mass:g}", file=path)
     trial_name = name or _name(spath, metadata)
     metadata = {k: v for k, v in metadata.items() if k not in ("name", "mass")}
-    source = TrialSource(spath, "c3d", f"{labels[i_hip]}-{labels[i_ank]}",
-                         point_rate=point_rate, details=details)
+    source = TrialSource(spath, "c3d", f"{labels[pt.i_hip]}-{labels[pt.i_ank]}",
+                         point_rate=pt.rate, details=details)
     _plausible(X_frames, source, t_frames)
     trial = KneeBendTrial(trial_name, t, X, FG, mass, emg_out, metadata, source)
+    if model is not None:
+        check_range(trial, model)
+    return trial
+
+
+#: Analog channels tried for the leg-press force when the file has no force platform.
+LEG_PRESS_FORCE_LABELS = ("force", "F", "Fz", "Fz1", "Force.Fz1", "Force.Fz")
+
+#: C3D parameter group of the leg-press metadata (its presence makes a leg-press C3D).
+LEG_PRESS_GROUP = "LEGPRESS"
+
+_FORCE_COMPONENTS = ("leg", "resultant")
+
+
+def _file_number(text: str) -> float:
+    """A 32-bit C3D float parameter -> the shortest decimal giving the same float32
+    (85.3 written reads 85.3, not 85.30000305)."""
+    return float(str(np.float32(text)))
+
+
+def _leg_press_metadata(data: _C3DData, load_mass, inclination_deg, kind):
+    """load_mass (kg), inclination (deg), kind: keywords, else the LEGPRESS parameters."""
+    path, params = data.path, data.params
+    group = params[LEG_PRESS_GROUP] if LEG_PRESS_GROUP in params else {}
+    out = {}
+    for key, param, unit, given in (("load_mass", "LOAD_MASS", "kg", load_mass),
+                                    ("inclination_deg", "INCLINATION", "degrees",
+                                     inclination_deg)):
+        where = f"{LEG_PRESS_GROUP}:{param}"
+        if given is None:
+            if param not in group:
+                raise TrialError(f"missing metadata {key!r} ({unit}): the file has no {where}; "
+                                 f"give {key}=<{unit}>", file=path)
+            values = np.ravel(np.asarray(_param(params, LEG_PRESS_GROUP, param, []),
+                                         dtype=object))
+            try:
+                value = _file_number(values[0])
+            except (IndexError, TypeError, ValueError):
+                raise TrialError(f"{where} must be a number ({unit}), got "
+                                 f"{list(values)!r}", file=path) from None
+            src = where
+        else:
+            try:
+                value = float(given)
+            except (TypeError, ValueError):
+                raise InputError(f"{key} must be a number ({unit}), got {given!r}") from None
+            src = f"{key}="
+        if not math.isfinite(value):
+            raise TrialError(f"{key} ({src}) must be finite, got {value}", file=path)
+        if key == "load_mass" and value < 0:
+            raise TrialError(f"load_mass ({src}) must be >= 0 kg, got {value:g}", file=path)
+        if key == "inclination_deg" and not -90.0 <= value <= 90.0:
+            raise TrialError(f"inclination_deg ({src}) must lie in [-90, 90] degrees, got "
+                             f"{value:g}", file=path)
+        out[key] = value
+    if kind is None:
+        if "KIND" not in group:
+            raise TrialError(f"missing metadata 'kind' ({' or '.join(KINDS)}): the file has no "
+                             f"{LEG_PRESS_GROUP}:KIND; give kind='concentric' or "
+                             "kind='isometric'", file=path)
+        raw = _param(params, LEG_PRESS_GROUP, "KIND", [])
+        raw = raw[0] if isinstance(raw, (list, tuple, np.ndarray)) and len(raw) else raw
+        src = f"{LEG_PRESS_GROUP}:KIND"
+    else:
+        raw, src = kind, "kind="
+    out["kind"] = str(raw).strip().lower()
+    if out["kind"] not in KINDS:
+        raise TrialError(f"kind ({src}) must be {' or '.join(KINDS)}, got {raw!r}", file=path)
+    return out
+
+
+def read_leg_press_c3d(path, *, hip: str | None = None, ankle: str | None = None,
+                       force: str = "auto", platform: int = 1, force_component: str = "leg",
+                       force_sign="auto", load_mass: float | None = None,
+                       inclination_deg: float | None = None, kind: str | None = None,
+                       rate: str = "analog", name: str | None = None,
+                       model=None) -> LegPressTrial:
+    """Read a leg-press trial from a C3D file (with ezc3d).
+
+    * Markers ``hip`` and ``ankle`` by label, as :func:`read_knee_bend_c3d` (exact, then
+      case-insensitive, then after a ``Subject:`` prefix; defaults :data:`HIP_LABELS` /
+      :data:`ANKLE_LABELS`); units from ``POINT:UNITS`` (mm if absent). X is the full 3-D
+      hip-ankle distance (on a sledge the leg need not lie in a lab plane).
+    * Force at the feet: ``force="platform"`` uses force platform ``platform`` (1-based; force
+      in the lab frame by ezc3d); ``force_component="leg"`` (default) takes its component along
+      the hip-to-ankle line (the unit vector from hip to ankle, per frame, interpolated onto
+      the analog samples): the force along the sledge and the force conjugate to X in the
+      model; ``"resultant"`` takes the magnitude of the force vector (never negative).
+      ``force=<analog label>`` reads a named analog channel (N or kN; N if absent);
+      ``force="auto"`` (default) the platform if the file has one, else the analog channel
+      labelled one of :data:`LEG_PRESS_FORCE_LABELS`. ``force_sign="auto"`` makes the
+      median force positive; +1 or -1 forces a sign.
+    * Metadata: ``load_mass=`` (kg), ``inclination_deg=`` (degrees) and ``kind=``
+      (``concentric`` / ``isometric``), else the file's ``LEGPRESS:LOAD_MASS``,
+      ``LEGPRESS:INCLINATION`` (degrees) and ``LEGPRESS:KIND``; one of each is required. Name
+      and further metadata from ``KNEESTAB:METADATA`` (``key: value`` entries).
+    * Time base: ``rate="analog"`` (default) or ``"points"``, as :func:`read_knee_bend_c3d`.
+
+    Missing markers (NaN or negative residual) or analog NaN, unknown labels or units, missing
+    metadata and X outside :data:`PLAUSIBLE_X` raise :class:`TrialError` naming file, label
+    and frame.
+    """
+    data = _load_c3d(path)
+    return _leg_press_from_c3d(data, hip=hip, ankle=ankle, force=force, platform=platform,
+                               force_component=force_component, force_sign=force_sign,
+                               load_mass=load_mass, inclination_deg=inclination_deg,
+                               kind=kind, rate=rate, name=name, model=model)
+
+
+def _leg_press_from_c3d(data: _C3DData, *, hip=None, ankle=None, force="auto", platform=1,
+                        force_component="leg", force_sign="auto", load_mass=None,
+                        inclination_deg=None, kind=None, rate="analog", name=None,
+                        model=None) -> LegPressTrial:
+    path, params, first_frame = data.path, data.params, data.first_frame
+    if force_component not in _FORCE_COMPONENTS:
+        raise InputError(f"force_component must be {' or '.join(map(repr, _FORCE_COMPONENTS))}"
+                         f", got {force_component!r}")
+    if rate not in ("analog", "points"):
+        raise InputError(f"rate must be 'analog' or 'points', got {rate!r}")
+    meta = _leg_press_metadata(data, load_mass, inclination_deg, kind)
+
+    pt = _c3d_points(data, hip, ankle)
+    labels = pt.labels
+    for m, i in ((pt.hip, pt.i_hip), (pt.ankle, pt.i_ank)):
+        for axis in range(3):
+            _gap_error(path, m[axis], labels[i], first_frame)
+    leg = pt.ankle - pt.hip                      # 3 x frames, m
+    X_frames = np.sqrt(np.sum(leg ** 2, axis=0))
+    t_frames = (first_frame + np.arange(pt.n_frames)) / pt.rate
+    x_from = f"{labels[pt.i_hip]}-{labels[pt.i_ank]}"
+    source = TrialSource(str(path), "c3d", x_from, point_rate=pt.rate)
+    _plausible(X_frames, source, t_frames)
+
+    an = _c3d_analogs(data, pt.n_frames)
+    details = {"hip": labels[pt.i_hip], "ankle": labels[pt.i_ank], "point_rate": pt.rate,
+               "analog_rate": an.rate, "x": "3-D hip-ankle distance"}
+    if force == "auto":
+        if _plates_used(params) > 0:
+            force = "platform"
+        else:
+            hits = [lab for lab in LEG_PRESS_FORCE_LABELS if _match_label(an.labels, lab)]
+            if not hits:
+                raise TrialError("has no force platform and no analog channel labelled "
+                                 f"{', '.join(LEG_PRESS_FORCE_LABELS)}; give the force as "
+                                 f"force=<analog label>; analog labels: {an.listing}",
+                                 file=path)
+            force = hits[0]
+    if force == "platform":
+        F_lab = _c3d_platform(data, an, platform, "force at the feet")
+        force_label = f"platform {platform}"
+        if force_component == "resultant":
+            F_raw = np.sqrt(np.sum(F_lab ** 2, axis=0))
+            details["force"] = f"force platform {platform}, resultant"
+        else:
+            frame = np.arange(F_lab.shape[1]) / an.ratio      # fractional frame index
+            e = np.array([np.interp(frame, np.arange(pt.n_frames), leg[k] / X_frames)
+                          for k in range(3)])
+            e /= np.sqrt(np.sum(e ** 2, axis=0))
+            F_raw = np.sum(F_lab * e, axis=0)
+            details["force"] = f"force platform {platform}, component along hip-ankle"
+    else:
+        F_raw, force_label = _c3d_analog_force(data, an, force)
+        details["force"] = f"analog {force_label!r}"
+    _gap_error(path, F_raw, force_label, first_frame, an.ratio, "force")
+    F_raw, details["force_sign"] = _signed(F_raw, force_sign)
+
+    t, X, out = _time_base(rate, data, pt, an, X_frames, {"F": F_raw})
+    details["rate"] = rate
+    metadata = _c3d_metadata(params)
+    trial_name = name or _name(str(path), metadata)
+    metadata = {k: v for k, v in metadata.items()
+                if k not in ("name", "load_mass", "inclination_deg", "kind")}
+    source = TrialSource(str(path), "c3d", x_from, point_rate=pt.rate, details=details)
+    trial = LegPressTrial(trial_name, t, X, out["F"], meta["load_mass"],
+                          math.radians(meta["inclination_deg"]), meta["kind"], metadata, source)
     if model is not None:
         check_range(trial, model)
     return trial
@@ -1134,11 +1421,11 @@ def write_knee_bend_c3d(trial: KneeBendTrial, path, *, point_rate: float = 200.0
     c["header"]["points"]["first_frame"] = first_frame
     c.add_parameter("SUBJECT", "MASS", [float(trial.mass)])
     meta = {"name": name, **{k: v for k, v in trial.metadata.items() if k not in ("name", "mass")}}
-    entries = [line[2:] for line in _meta_lines(meta)]
-    if any(len(e) > 255 for e in entries) or len(entries) > 255:
-        raise InputError(f"trial {name!r}: C3D metadata entries are limited to 255 entries of "
-                         "255 characters")
-    c.add_parameter("KNEESTAB", "METADATA", entries)
+    c.add_parameter("KNEESTAB", "METADATA", _c3d_entries(name, meta))
+    return _write_c3d(c, name, path)
+
+
+def _write_c3d(c, name: str, path) -> Path:
     path = Path(path)
     with tempfile.TemporaryDirectory(prefix=".kneestab-c3d-") as tmp:
         tmp_file = os.path.join(tmp, "trial.c3d")
@@ -1149,3 +1436,116 @@ def write_knee_bend_c3d(trial: KneeBendTrial, path, *, point_rate: float = 200.0
                              f"({type(exc).__name__}: {exc})") from None
         data = Path(tmp_file).read_bytes()
     return atomic_write_bytes(path, data)
+
+
+def _c3d_entries(name: str, meta: dict, skip_arrays: bool = False) -> list[str]:
+    entries = [line[2:] for line in _meta_lines(meta, skip_arrays)]
+    if any(len(e) > 255 for e in entries) or len(entries) > 255:
+        raise InputError(f"trial {name!r}: C3D metadata entries are limited to 255 entries of "
+                         "255 characters")
+    return entries
+
+
+def write_leg_press_c3d(trial: LegPressTrial, path, *, point_rate: float | None = None,
+                        hip: str = "HIP", ankle: str = "ANKLE", force: str = "platform",
+                        hip_position=(0.0, 0.0, 0.5), skip_arrays: bool = False) -> Path:
+    """Write a leg-press trial as C3D (atomically): markers in mm at ``point_rate`` (default:
+    the trial's own uniform rate, one frame per sample), the force as analog data at the
+    trial's rate, a whole multiple of ``point_rate``.
+
+    Geometry (lab frame x forward, y left, z up): the hip marker stays at ``hip_position``
+    (m, the seat) and the ankle marker (the feet on the sledge) lies at distance X along the
+    rail direction u = (cos inclination, 0, sin inclination), so that X = |ankle - hip|.
+    ``force="platform"`` writes a type-2 force platform on the footplate: its z axis along u
+    (pointing away from the hip), centred on the ankle's first position; channel Fz1 = F (the
+    push of the feet on the plate), Fx1, Fy1 and the moments 0, so ezc3d's lab-frame plate
+    force is F u. ``force=<label>`` writes F as one analog channel of that label (N).
+    Metadata: ``LEGPRESS:LOAD_MASS`` (kg), ``LEGPRESS:INCLINATION`` (degrees) and
+    ``LEGPRESS:KIND`` (text); name and ``trial.metadata`` in ``KNEESTAB:METADATA``
+    (``key: value`` entries; nested dicts as dotted keys; arrays are an error, or left out with
+    ``skip_arrays=True``). C3D stores 32-bit floats (about 7 significant digits); the reader
+    returns load mass and inclination as the shortest decimal of the stored float (85.3 stays
+    85.3). Frames: floor((n - 1) / ratio) + 1, as :func:`write_knee_bend_c3d`.
+    """
+    ezc3d = _ezc3d()
+    name = trial.name
+    if trial.kind not in KINDS:
+        raise InputError(f"trial {name!r}: kind must be {' or '.join(KINDS)}, got "
+                         f"{trial.kind!r}")
+    arrays = _checked_arrays(name, {"time": trial.t, "leg_extension": trial.X,
+                                    "force": trial.F})
+    t = arrays["time"]
+    load_mass, incl = float(trial.load_mass), float(trial.inclination)
+    if not (math.isfinite(load_mass) and load_mass >= 0):
+        raise InputError(f"trial {name!r}: load_mass must be >= 0 kg, got {trial.load_mass}")
+    if not (math.isfinite(incl) and abs(incl) <= math.pi / 2 + 1e-12):
+        raise InputError(f"trial {name!r}: inclination must lie in [-pi/2, pi/2] rad, got "
+                         f"{trial.inclination}")
+    analog_rate = _uniform_rate(name, t)
+    point_rate = analog_rate if point_rate is None else float(point_rate)
+    ratio_f = analog_rate / point_rate
+    ratio = int(round(ratio_f))
+    if ratio < 1 or abs(ratio_f - ratio) > 1e-6 * ratio_f:
+        raise InputError(f"trial {name!r}: its rate {analog_rate:g} Hz must be a whole multiple "
+                         f"of point_rate={point_rate:g} Hz")
+    first = t[0] * point_rate
+    first_frame = int(round(first))
+    if abs(first - first_frame) > 1e-6 or first_frame < 0:
+        raise InputError(f"trial {name!r}: t[0] = {t[0]:g} s is not a whole frame at "
+                         f"{point_rate:g} Hz (>= 0); shift the time base")
+    if str(hip) == str(ankle):
+        raise InputError(f"trial {name!r}: hip and ankle labels must differ")
+    n = t.size
+    n_frames = (n - 1) // ratio + 1
+    X = arrays["leg_extension"][np.arange(n_frames) * ratio]
+    u = np.array([math.cos(incl), 0.0, math.sin(incl)])
+    hip_mm = np.asarray(hip_position, dtype=float).reshape(3) * 1000.0
+    c = ezc3d.c3d()
+    P = c["parameters"]
+    P["POINT"]["RATE"]["value"] = np.array([point_rate])
+    P["POINT"]["LABELS"]["value"] = [str(hip), str(ankle)]
+    P["POINT"]["UNITS"]["value"] = ["mm"]
+    pts = np.zeros((4, 2, n_frames))
+    pts[3] = 1.0
+    pts[:3, 0, :] = hip_mm[:, None]
+    pts[:3, 1, :] = hip_mm[:, None] + u[:, None] * (X * 1000.0)
+    c["data"]["points"] = pts
+    n_analog = n_frames * ratio
+    F = np.empty(n_analog)
+    m = min(n, n_analog)
+    F[:m] = arrays["force"][:m]
+    F[m:] = arrays["force"][m - 1]
+    if force == "platform":
+        a_labels = ["Fx1", "Fy1", "Fz1", "Mx1", "My1", "Mz1"]
+        a_units = ["N", "N", "N", "Nmm", "Nmm", "Nmm"]
+        rows = np.zeros((6, n_analog))
+        rows[2] = F
+    else:
+        a_labels, a_units, rows = [str(force)], ["N"], F[None, :]
+    P["ANALOG"]["RATE"]["value"] = np.array([point_rate * ratio])
+    P["ANALOG"]["LABELS"]["value"] = a_labels
+    P["ANALOG"]["UNITS"]["value"] = a_units
+    c["data"]["analogs"] = np.asarray(rows, dtype=float)[None, :, :]
+    if force == "platform":
+        # plate axes: x = y_lab x u, y = y_lab, z = u (into the footplate, away from the hip)
+        ax, ay = np.array([u[2], 0.0, -u[0]]), np.array([0.0, 1.0, 0.0])
+        centre = pts[:3, 1, 0]
+        w, h = 150.0, 200.0                                   # half sizes, mm
+        corners = np.array([centre + w * ax + h * ay, centre - w * ax + h * ay,
+                            centre - w * ax - h * ay, centre + w * ax - h * ay]).T
+        fp = P["FORCE_PLATFORM"]
+        fp["USED"]["value"] = np.array([1])
+        fp["TYPE"]["value"] = np.array([2])
+        fp["CORNERS"]["value"] = corners.reshape(3, 4, 1)
+        fp["ORIGIN"]["value"] = np.array([[0.0], [0.0], [-40.0]])
+        fp["CHANNEL"]["value"] = np.arange(1, 7).reshape(6, 1)
+        fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, 1))
+    c["header"]["points"]["first_frame"] = first_frame
+    c.add_parameter(LEG_PRESS_GROUP, "LOAD_MASS", [load_mass])
+    # 12 significant digits: 30 degrees is written 30.0, not 29.999999999999996
+    c.add_parameter(LEG_PRESS_GROUP, "INCLINATION", [float(f"{math.degrees(incl):.12g}")])
+    c.add_parameter(LEG_PRESS_GROUP, "KIND", trial.kind)
+    meta = {"name": name, **{k: v for k, v in trial.metadata.items()
+                             if k not in ("name", "load_mass", "inclination_deg", "kind")}}
+    c.add_parameter("KNEESTAB", "METADATA", _c3d_entries(name, meta, skip_arrays))
+    return _write_c3d(c, name, path)

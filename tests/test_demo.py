@@ -28,8 +28,9 @@ def test_shipped_files_are_what_the_script_makes(tmp_path):
         if path.suffix == ".c3d":  # compare the content read back
             a, b = read_trial(path), read_trial(shipped)
             np.testing.assert_array_equal(a.X, b.X)
-            np.testing.assert_array_equal(a.FG, b.FG)
-            assert set(a.emg) == set(b.emg)
+            force = "FG" if hasattr(a, "FG") else "F"
+            np.testing.assert_array_equal(getattr(a, force), getattr(b, force))
+            assert set(getattr(a, "emg", {})) == set(getattr(b, "emg", {}))
         else:
             assert path.read_bytes() == shipped.read_bytes(), path.name
 

@@ -11,8 +11,9 @@ import kneestab
 from kneestab import InputError, RangeError
 from kneestab.trials import (EmgRecording, KneeBendTrial, LegPressTrial, TrialError,
                              TrialRangeError, check_range, read_emg_csv, read_knee_bend_c3d,
-                             read_knee_bend_csv, read_leg_press_csv, read_trial, write_csv,
-                             write_emg_csv, write_knee_bend_c3d)
+                             read_knee_bend_csv, read_leg_press_c3d, read_leg_press_csv,
+                             read_trial, write_csv, write_emg_csv, write_knee_bend_c3d,
+                             write_leg_press_c3d)
 
 ezc3d = pytest.importorskip("ezc3d")
 
@@ -460,3 +461,173 @@ def test_c3d_keeps_a_time_offset_and_drops_only_the_unframed_tail(bend, tmp_path
     np.testing.assert_allclose(back.t, late.t[:1001], atol=1e-12)
     assert np.all(back.FG < 0)              # the plate's own sign, as asked
     np.testing.assert_allclose(-back.FG, late.FG[:1001], rtol=1e-6)
+
+
+# --- leg press in C3D -------------------------------------------------------------------------
+def test_leg_press_c3d_round_trip_force_platform(press, tmp_path):
+    press.load_mass = 85.3   # not a float32: read back as the shortest decimal
+    path = write_leg_press_c3d(press, tmp_path / "press.c3d")
+    back = read_trial(path)
+    assert isinstance(back, LegPressTrial)
+    assert (back.name, back.kind, back.load_mass) == ("press85", "concentric", 85.3)
+    assert back.inclination == pytest.approx(math.radians(30.0), rel=1e-15)
+    assert back.metadata == {"leg": "both"}
+    assert back.t.size == press.t.size            # point_rate default: one frame per sample
+    np.testing.assert_allclose(back.t, press.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back.X, press.X, rtol=2e-7, atol=0)     # float32, mm
+    np.testing.assert_allclose(back.F, press.F, rtol=2e-7, atol=0)
+    d = back.source.details
+    assert d["force"] == "force platform 1, component along hip-ankle" and d["force_sign"] == 1.0
+    # the plate force in the lab frame is F along the rail (cos 30, 0, sin 30)
+    c = ezc3d.c3d(str(path))
+    plate = ezc3d.c3d.PlatForm(ezc3d.ezc3d.ForcePlatforms(c.c3d_swig).forcePlatforms()[0])
+    np.testing.assert_allclose(plate["force"][:, 0],
+                               press.F[0] * np.array([math.sqrt(3) / 2, 0, 0.5]), rtol=1e-6,
+                               atol=1e-3)
+    p = c["parameters"]["LEGPRESS"]
+    assert p["KIND"]["value"] == ["concentric"] and p["INCLINATION"]["value"][0] == 30.0
+    res = read_leg_press_c3d(path, force_component="resultant")
+    np.testing.assert_allclose(res.F, press.F, rtol=2e-7)
+
+
+def test_leg_press_c3d_analog_force_and_point_rate(press, tmp_path):
+    press.kind, press.inclination = "isometric", math.radians(-20.0)
+    path = write_leg_press_c3d(press, tmp_path / "a.c3d", point_rate=100.0, force="force",
+                               hip="RHIP", ankle="RANK")
+    back = read_leg_press_c3d(path)   # auto: no platform -> analog 'force'; RHIP/RANK defaults
+    assert back.kind == "isometric" and back.inclination == pytest.approx(math.radians(-20))
+    assert back.source.details["force"] == "analog 'force'"
+    n = 491                           # 50 frames x 10 + 1: the unframed tail is dropped
+    assert back.t.size == n
+    np.testing.assert_allclose(back.F, press.F[:n], rtol=2e-7)
+    np.testing.assert_allclose(back.X[::10], press.X[:n:10], rtol=2e-7)
+    pts = read_trial(path, rate="points")
+    assert pts.t.size == 50 and np.allclose(pts.X, press.X[:n:10], rtol=2e-7)
+    with pytest.raises(TrialError, match="has no force platform .* analog labels: 'force'"):
+        read_leg_press_c3d(path, force="platform")
+    over = read_trial(path, load_mass=40.0, kind="concentric", inclination_deg=45)
+    assert (over.load_mass, over.kind, over.inclination) == (40.0, "concentric", math.pi / 4)
+    with pytest.raises(InputError, match=r"option\(s\) mass do not apply: the file is read as "
+                       r"a leg-press trial"):
+        read_trial(path, mass=70.0)
+
+
+def _raw_press_c3d(path, *, n=200, gap=None, leg_press=None):
+    """A leg-press C3D built directly with ezc3d: the leg is not in a lab plane (3-D X), the
+    force is an analog channel 'Force' in kN, markers carry a subject prefix."""
+    t = np.arange(n) / 100.0
+    X = 0.6 + 0.25 * t / t[-1]
+    e = np.array([0.6, 0.48, 0.64])                     # unit vector, all three components
+    c = ezc3d.c3d()
+    P = c["parameters"]
+    P["POINT"]["RATE"]["value"] = np.array([100.0])
+    P["POINT"]["LABELS"]["value"] = ["S:RHIP", "S:RANK", "S:RKNE"]
+    P["POINT"]["UNITS"]["value"] = ["mm"]
+    pts = np.zeros((4, 3, n))
+    pts[3] = 1
+    pts[:3, 0] = np.array([[100.0], [50.0], [400.0]])
+    pts[:3, 1] = pts[:3, 0] + 1000 * e[:, None] * X
+    pts[:3, 2] = (pts[:3, 0] + pts[:3, 1]) / 2
+    if gap is not None:
+        pts[:3, 1, gap] = np.nan
+    c["data"]["points"] = pts
+    F = 1.2 + 0.3 * np.sin(2 * t)
+    P["ANALOG"]["RATE"]["value"] = np.array([100.0])
+    P["ANALOG"]["LABELS"]["value"] = ["Force", "EMG VL"]
+    P["ANALOG"]["UNITS"]["value"] = ["kN", "V"]
+    c["data"]["analogs"] = np.array([[F, 0 * F]])
+    for key, value in (leg_press or {}).items():
+        c.add_parameter("LEGPRESS", key, value)
+    c.write(str(path))
+    return t, X, 1000 * F
+
+
+def test_leg_press_c3d_built_with_ezc3d(tmp_path):
+    path = tmp_path / "raw.c3d"
+    t, X, F = _raw_press_c3d(path, leg_press={"LOAD_MASS": [60.0], "INCLINATION": [45.0],
+                                              "KIND": "Concentric"})
+    back = read_trial(path)
+    assert isinstance(back, LegPressTrial) and back.name == "raw" and back.kind == "concentric"
+    assert (back.load_mass, back.inclination) == (60.0, math.pi / 4)
+    np.testing.assert_allclose(back.X, X, rtol=1e-6)       # 3-D distance, mm -> m
+    np.testing.assert_allclose(back.F, F, rtol=1e-6)       # kN -> N
+    assert back.source.x_from == "S:RHIP-S:RANK"
+
+
+@pytest.mark.parametrize("build,options,match", [
+    ({}, {}, r"raw\.c3d: missing metadata 'load_mass' \(kg\): the file has no "
+     r"LEGPRESS:LOAD_MASS; give load_mass=<kg>"),
+    ({}, dict(load_mass=60.0), r"missing metadata 'inclination_deg' \(degrees\)"),
+    ({}, dict(load_mass=60.0, inclination_deg=45.0), r"missing metadata 'kind' "
+     r"\(concentric or isometric\): the file has no LEGPRESS:KIND; give kind="),
+    (dict(leg_press={"LOAD_MASS": [60.0], "INCLINATION": [120.0], "KIND": "concentric"}), {},
+     r"inclination_deg \(LEGPRESS:INCLINATION\) must lie in \[-90, 90\] degrees, got 120"),
+    (dict(leg_press={"LOAD_MASS": [60.0], "INCLINATION": [0.0], "KIND": "eccentric"}), {},
+     r"kind \(LEGPRESS:KIND\) must be concentric or isometric, got 'eccentric'"),
+])
+def test_leg_press_c3d_metadata_errors(tmp_path, build, options, match):
+    path = tmp_path / "raw.c3d"
+    _raw_press_c3d(path, **build)
+    with pytest.raises(TrialError, match=match):
+        read_leg_press_c3d(path, **options)
+    if "LEGPRESS" not in str(build) and options:
+        with pytest.raises(TrialError, match=match):   # load_mass= makes read_trial a leg press
+            read_trial(path, **options)
+
+
+META = dict(load_mass=60.0, inclination_deg=45.0, kind="concentric")
+
+
+@pytest.mark.parametrize("build,options,match", [
+    ({}, dict(hip="LHIP"), r"label 'LHIP': unknown hip label \(option hip\); labels in the "
+     r"file: 'S:RHIP', 'S:RANK', 'S:RKNE'"),
+    ({}, dict(force="Fz9"), r"label 'Fz9': unknown force analog label .* 'Force', 'EMG VL'"),
+    ({}, dict(force="platform"), r"has no force platform .* analog labels: 'Force', 'EMG VL'"),
+    (dict(gap=slice(60, 65)), {}, r"raw\.c3d, frame 61, label 'S:RANK': marker data missing "
+     r"\(NaN\) for 5 frames \(frames 61-65\)"),
+    ({}, dict(force_component="normal"), r"force_component must be 'leg' or 'resultant'"),
+])
+def test_corrupt_leg_press_c3d(tmp_path, build, options, match):
+    path = tmp_path / "raw.c3d"
+    _raw_press_c3d(path, **build)
+    error = InputError if "force_component" in options else TrialError
+    with pytest.raises(error, match=match) as info:
+        read_leg_press_c3d(path, **META, **options)
+    if error is TrialError:
+        assert info.value.file == str(path)
+    if build.get("gap"):
+        assert (info.value.frame, info.value.label) == (61, "S:RANK")
+
+
+def test_knee_bend_c3d_is_not_a_leg_press(bend, tmp_path):
+    path = write_knee_bend_c3d(bend, tmp_path / "bend.c3d")
+    assert isinstance(read_trial(path), KneeBendTrial)
+    with pytest.raises(InputError, match=r"option\(s\) kindd do not apply: .* knee-bend trial"):
+        read_trial(path, kindd="concentric")
+
+
+def test_leg_press_c3d_writer_rejects_bad_trials(press, tmp_path):
+    with pytest.raises(InputError, match="whole multiple of point_rate=300"):
+        write_leg_press_c3d(press, tmp_path / "x.c3d", point_rate=300.0)
+    press.kind = "eccentric"
+    with pytest.raises(InputError, match="kind must be concentric or isometric"):
+        write_leg_press_c3d(press, tmp_path / "x.c3d")
+    assert not (tmp_path / "x.c3d").exists()
+
+
+def test_fit_legpress_accepts_trials_read_from_c3d(tmp_path):
+    from kneestab.legpress import fit_legpress, simulate_legpress
+    back = []
+    for seed, load in ((11, 25.0), (12, 85.0)):
+        tr = simulate_legpress(None, load, math.radians(90), 0.6, 1.5, 500.0,
+                               noise=(5.0, 5e-4), seed=seed)
+        with pytest.raises(InputError, match="skip_arrays=True"):
+            write_leg_press_c3d(tr, tmp_path / "x.c3d")
+        path = write_leg_press_c3d(tr, tmp_path / f"p{load:g}.c3d", skip_arrays=True)
+        got = read_trial(path)
+        assert got.metadata["truth.fiso_e"] == tr.metadata["truth"]["fiso_e"]
+        np.testing.assert_allclose(got.X, tr.X, rtol=2e-7)
+        back.append(got)
+    fit = fit_legpress(back)
+    assert fit.converged
+    assert fit.params["fiso_e"] == pytest.approx(18000.0, rel=0.02), fit.summary()
