@@ -26,7 +26,10 @@ no stabilising activation exists there and ``InfeasibleError`` is raised.
 
 **Floquet** (``floquet_optimum``): instead of Eq. 14 at every instant, the cycle as a whole
 must be stable: every Floquet multiplier (eigenvalue of the monodromy matrix
-``Phi = dx(T)/dx0`` of Eq. 10 over one period from ``x0 = (X[0], V[0])``) has ``|mu| <= bound``.
+``Phi = dx(T)/dx(0)`` of Eq. 10 over one period) has ``|mu| <= bound``, on a periodic orbit:
+its state ``s`` at t[0] is a decision variable (within ``ORBIT_OFFSET`` of the trajectory's
+``(X[0], V[0])``) constrained by ``x(T; s) = s``. Without that constraint the bound can be met
+by the monodromy of a motion that does not close and drifts away.
 ``Ef`` is parametrised by its values at ``knots`` equally spaced knots (periodic linear
 interpolation to the samples; ``0 <= Ef <= 1`` then holds iff it holds at the knots), ``Ee`` by
 Eq. 1 with ``0 <= Ee <= 1`` at every sample. ``Phi`` comes from CVODES integrating Eq. 10
@@ -42,20 +45,19 @@ smooth constraints used instead of the eigenvalues. IPOPT runs with a limited-me
 multipliers are recomputed independently by ``kneestab.simulate.cycle_floquet`` and one cycle is
 simulated to measure how well the activations reproduce the trajectory (``max_deviation``).
 
-Implementation note: CasADi 3.8's B-spline interpolant with *parametric* values (what
-``Activations.at(time, Ee=MX, Ef=MX)`` builds) returns correct values but zero derivatives with
-respect to those values, which would leave IPOPT without gradients. Since B-spline
-interpolation is linear in the data, this module evaluates the same spline as a fixed
-combination of numeric splines through basis columns (``_KnotActivations``, a subclass of
-``Activations`` whose ``at`` is linear in the knot values); the tests check that it equals
-``Activations.at`` and that its derivatives match finite differences.
+Implementation note: CasADi 3.8's B-spline interpolant with *parametric* values returns
+correct values but zero derivatives with respect to them. B-spline interpolation is linear in
+the data, so the spline is a fixed combination of numeric splines through basis columns:
+``Activations.at`` does this per sample; this module per knot (``_KnotActivations``, K splines
+instead of one per sample); the tests check that it equals ``Activations.at`` and that its
+derivatives match finite differences.
 
 Cost: a Floquet solve is dominated by CVODES on the variational equation (expanded to SX):
 about 0.05 s per evaluation of ``Phi`` and 0.35 s per gradient of the Jury constraints (two
 adjoint sweeps) on one core, nearly independent of the number of samples and knots. IPOPT
-needs about 8-12 iterations: 3-7 s on ``kneestab.knee_bend(100..400)`` with 10 or 20 knots
-(``timings`` records build, solve and verification). The frozen-time problems take
-milliseconds.
+needs about 10-30 iterations: 5-20 s on ``kneestab.knee_bend(100..600)`` with 20 knots
+(``timings`` records build, solve and verification); on the MCR variants it may also stop
+without a solution, which is reported. The frozen-time problems take milliseconds.
 
 Errors: bad input raises ``kneestab.InputError``; an empty frozen-time region raises
 ``InfeasibleError``; a solver that stops without converging returns a result with
@@ -739,8 +741,9 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     """Least-effort activations whose cycle has all Floquet multipliers |mu| <= ``bound``.
 
     Decision variables: ``Ef`` at ``knots`` equally spaced knots in [0, 1] (periodic linear
-    interpolation to the samples). Constraints: ``0 <= Ee <= 1`` at every sample with ``Ee``
-    from Eq. 1, and the Jury conditions on the monodromy matrix ``Phi`` of Eq. 10,
+    interpolation to the samples) and the periodic orbit's start ``s``. Constraints:
+    ``0 <= Ee <= 1`` at every sample with ``Ee`` from Eq. 1, ``x(T; s) = s`` (to ``CLOSURE``
+    of the excursions), and the Jury conditions on the orbit's monodromy matrix ``Phi``,
     ``|det Phi| <= r^2``, ``|tr Phi| <= r + det Phi / r`` with ``r = bound`` (equivalent to
     spectral radius <= r for 2x2 ``Phi``). Objective ``J = dt sum(Ee^2 + Ef^2)``. Eq. 14 is
     not imposed: frozen-time instability is allowed where the cycle as a whole is stable.
