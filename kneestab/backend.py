@@ -43,11 +43,77 @@ def _csrc() -> Path:
 
 
 def cache_dir() -> Path:
+    """KNEESTAB_CACHE, else $XDG_CACHE_HOME/kneestab, else ~/.cache/kneestab; without a
+    home directory, a per-user folder in the system's temporary directory."""
     env = os.environ.get("KNEESTAB_CACHE")
     if env:
         return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    base = os.environ.get("XDG_CACHE_HOME")
+    if not base:
+        home = os.path.expanduser("~")
+        if not os.path.isabs(home):  # no HOME and no passwd entry
+            return _temporary_cache()
+        base = os.path.join(home, ".cache")
     return Path(base) / "kneestab"
+
+
+def _temporary_cache() -> Path:
+    uid = os.getuid() if hasattr(os, "getuid") else os.getlogin()
+    return Path(tempfile.gettempdir()) / f"kneestab-cache-{uid}"
+
+
+def _writable_cache() -> Path:
+    """The cache folder, created if needed; a temporary one (with a warning) if it cannot
+    be written, e.g. a read-only home."""
+    cache = cache_dir()
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=cache, prefix=".probe-")
+        probe.close()
+        return cache
+    except OSError as exc:
+        fallback = _temporary_cache()
+        if fallback == cache:
+            raise KernelError(f"no writable cache folder for compiled kernels ({cache}: "
+                              f"{exc.strerror or exc})") from exc
+        warnings.warn(f"kneestab: cache folder {cache} is not writable ({exc.strerror or exc});"
+                      f" compiled kernels go to {fallback} (set KNEESTAB_CACHE to choose)",
+                      BackendWarning, stacklevel=4)
+        fallback.mkdir(parents=True, exist_ok=True, mode=0o700)
+        return fallback
+
+
+class _FileLock:
+    """An exclusive lock on a file (fcntl where available): one builder per library."""
+
+    def __init__(self, path: Path):
+        self.path, self.fh = path, None
+
+    def __enter__(self):
+        self.fh = open(self.path, "a+b")
+        try:
+            import fcntl
+            fcntl.flock(self.fh, fcntl.LOCK_EX)
+        except ImportError:  # no fcntl (Windows): the atomic rename still keeps files whole
+            pass
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()  # releases the lock
+
+
+def _digest_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _intact(target: Path) -> bool:
+    """A cached library is used only if it matches the SHA-256 recorded when it was built:
+    a truncated or overwritten file is never loaded."""
+    sidecar = target.with_name(target.name + ".sha256")
+    try:
+        return target.exists() and sidecar.read_text().strip() == _digest_file(target)
+    except OSError:
+        return False
 
 
 class Artefacts:
@@ -132,26 +198,38 @@ def build_library(artefacts: Artefacts, variant: str, verbose: bool = False,
                             platform.machine().encode()]:
         key.update(hashlib.sha256(piece).digest())
     digest = key.hexdigest()[:20]
-    cache = cache_dir()
     stem = variant if part == "kernels" else f"{variant}-{part}"
-    target = cache / f"kneestab-{stem}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
-    if target.exists():
-        return target
-    cache.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
-        c_file = Path(tmp, c_name)
-        c_file.write_bytes(sources[0])
-        lib_tmp = Path(tmp, "kneestab.so")
-        cmd = cc + CFLAGS + [str(c_file), *map(str, extra), "-o", str(lib_tmp), "-lm"]
-        if verbose:
-            print("compiling:", " ".join(cmd), file=sys.stderr)
-        try:
-            out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        except (OSError, subprocess.SubprocessError) as exc:
-            raise KernelError(f"compiling the kernels failed: {exc}") from exc
-        if out.returncode != 0:
-            raise KernelError("compiling the kernels failed:\n" + out.stderr[-4000:])
-        os.replace(lib_tmp, target)  # atomic: concurrent builders never see half a file
+    name = f"kneestab-{stem}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
+    cache = cache_dir()
+    if _intact(cache / name):  # the common case: no lock, no writing
+        return cache / name
+    cache = _writable_cache()
+    target = cache / name
+    with _FileLock(cache / f".{name}.lock"):  # concurrent first uses: one compiles
+        if _intact(target):
+            return target
+        stale = target.exists()
+        with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
+            c_file = Path(tmp, c_name)
+            c_file.write_bytes(sources[0])
+            lib_tmp = Path(tmp, "kneestab.so")
+            cmd = cc + CFLAGS + [str(c_file), *map(str, extra), "-o", str(lib_tmp), "-lm"]
+            if verbose:
+                print("compiling:", " ".join(cmd), file=sys.stderr)
+            try:
+                out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            except (OSError, subprocess.SubprocessError) as exc:
+                raise KernelError(f"compiling the kernels failed: {exc}") from exc
+            if out.returncode != 0:
+                raise KernelError("compiling the kernels failed:\n" + out.stderr[-4000:])
+            sidecar_tmp = Path(tmp, "digest")
+            sidecar_tmp.write_text(_digest_file(lib_tmp) + "\n")
+            # atomic: nobody sees half a file; the digest last, so a library without its
+            # digest (a crash in between) is rebuilt rather than trusted
+            os.replace(lib_tmp, target)
+            os.replace(sidecar_tmp, target.with_name(name + ".sha256"))
+        with open(cache / "build.log", "a") as log:  # one line per compile, for diagnosis
+            log.write(f"{name} pid={os.getpid()}{' (replaced a corrupt file)' if stale else ''}\n")
     return target
 
 

@@ -52,19 +52,78 @@ def test_compiles_once_into_the_cache_and_reuses_it(tmp_path):
 
 
 @pytest.mark.slow
-def test_concurrent_first_imports_are_safe(tmp_path):
+def test_eight_concurrent_first_imports_compile_once(tmp_path):
+    """8 processes on an empty cache: exactly one compile of the library (the others wait
+    for it), no half-written files, identical results."""
     env = {**os.environ, "KNEESTAB_CACHE": str(tmp_path / "cache")}
+    env.pop("KNEESTAB_BACKEND", None)
     procs = [subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for _ in range(4)]
+                              stderr=subprocess.PIPE, text=True) for _ in range(8)]
     results = []
     for p in procs:
-        out, err = p.communicate(timeout=300)
+        out, err = p.communicate(timeout=600)
         assert p.returncode == 0, err[-3000:]
         results.append(out)
     import json
     parsed = [json.loads(r.strip().splitlines()[-1]) for r in results]
     assert all(p["backend"] == "compiled" and p["Ge"] == parsed[0]["Ge"] for p in parsed)
-    assert len(list((tmp_path / "cache").glob("kneestab-*.so"))) == 1
+    cache = tmp_path / "cache"
+    assert len(list(cache.glob("kneestab-hinge_mono-*.so"))) == 1
+    log = (cache / "build.log").read_text().splitlines()
+    assert len([line for line in log if line.startswith("kneestab-hinge_mono-")]) == 1, log
+    assert not list(cache.glob(".build-*"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damage", ["truncate", "overwrite", "no_digest"])
+def test_corrupt_cached_library_is_rebuilt_not_loaded(tmp_path, damage):
+    first = _json(_probe(tmp_path))
+    lib = next((tmp_path / "cache").glob("kneestab-hinge_mono-*.so"))
+    data = lib.read_bytes()
+    if damage == "truncate":
+        lib.write_bytes(data[:len(data) // 3])
+    elif damage == "overwrite":   # same length, garbage in the middle
+        lib.write_bytes(data[:4096] + b"\xde\xad" * 2048 + data[8192:])
+    else:                         # e.g. a crash between the library and its digest
+        lib.with_name(lib.name + ".sha256").unlink()
+    again = _json(_probe(tmp_path))
+    assert again["backend"] == "compiled" and again["Ge"] == first["Ge"]
+    assert lib.read_bytes() == data       # rebuilt: the same sources give the same library
+    log = (tmp_path / "cache" / "build.log").read_text()
+    assert "replaced a corrupt file" in log
+
+
+@pytest.mark.slow
+def test_stale_casadi_version_builds_a_new_library(tmp_path, monkeypatch):
+    from kneestab import backend
+    monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
+    art = backend.artefacts()
+    a = backend.build_library(art, "hinge_mono")
+    monkeypatch.setattr(backend, "_casadi_version", lambda: "0.0.0-stale")
+    b = backend.build_library(art, "hinge_mono")
+    assert a != b and b.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where", ["cache", "home"])
+def test_unwritable_cache_or_home_uses_a_temporary_cache(tmp_path, where):
+    """A cache folder that cannot be created (read-only home, a file in the way): the
+    kernels are compiled into a per-user temporary folder, with one clear warning."""
+    blocker = tmp_path / "not-a-directory"
+    blocker.write_text("")
+    env = {"TMPDIR": str(tmp_path / "tmp"), "KNEESTAB_CACHE": str(blocker / "cache")}
+    if where == "home":
+        env = {"TMPDIR": str(tmp_path / "tmp"), "HOME": str(blocker), "XDG_CACHE_HOME": ""}
+    (tmp_path / "tmp").mkdir()
+    full = {**os.environ, **env}
+    for key in ("KNEESTAB_BACKEND",) + (("KNEESTAB_CACHE",) if where == "home" else ()):
+        full.pop(key, None)
+    out = subprocess.run([sys.executable, "-c", PROBE], env=full, capture_output=True,
+                         text=True, timeout=300)
+    res = _json(out)
+    assert res["backend"] == "compiled"
+    assert len(res["warnings"]) == 1 and "not writable" in res["warnings"][0]
+    assert list((tmp_path / "tmp").glob("kneestab-cache-*/kneestab-hinge_mono-*.so"))
 
 
 @pytest.mark.slow
