@@ -152,3 +152,15 @@ def test_nan_outputs_are_counted(model, compiled):
     assert solvable.tolist() == [0.0, 1.0]
     assert nans == int(np.isnan(out).sum()) > 0
     assert not np.isnan(out[:, 1]).any()
+
+
+def test_results_do_not_depend_on_how_the_samples_are_split(model, rng):
+    """The same samples evaluated at once (two threads) and in uneven pieces (one thread
+    each): bit-identical results."""
+    X, V, FG = random_states(model, rng, 50_001)
+    whole = model.evaluate(X, V, FG)
+    cuts = [0, 1, 17, 4096, 30_000, X.size]
+    pieces = [model.evaluate(X[a:b], V[a:b], FG[a:b]) for a, b in zip(cuts, cuts[1:])]
+    for name in ("Ee", "Ef", "a1", "a2", "eig", "FG_model"):
+        joined = np.concatenate([getattr(p, name) for p in pieces])
+        np.testing.assert_array_equal(getattr(whole, name), joined)

@@ -19,9 +19,11 @@ ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
 
 
-def test_generated_is_in_sync_with_derivations(tmp_path):
-    """Re-derive into a temporary folder: every artefact byte-identical (make derive)."""
-    env = {**os.environ, "PYTHONHASHSEED": "0"}
+@pytest.mark.parametrize("seed", ["0", "4711"])
+def test_generated_is_in_sync_with_derivations(tmp_path, seed):
+    """Re-derive into a temporary folder: every artefact byte-identical (make derive), also
+    with another hash seed (SymPy's set and dict orders must not leak into the output)."""
+    env = {**os.environ, "PYTHONHASHSEED": seed}
     subprocess.run([sys.executable, "-m", "derivations", str(tmp_path)], cwd=ROOT, env=env,
                    check=True, capture_output=True)
     fresh = json.loads((tmp_path / "manifest.json").read_text())
