@@ -147,6 +147,25 @@ def test_no_compiler_falls_back_to_interpreter_with_one_warning(tmp_path):
 
 
 @pytest.mark.slow
+def test_no_compiler_on_path_falls_back_with_the_same_numbers(tmp_path):
+    """The compiler hidden from PATH (and CC unset): the interpreter, one warning, the same
+    numbers as the compiled path."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "python").symlink_to(sys.executable)
+    env = {**os.environ, "PATH": str(bin_dir), "KNEESTAB_CACHE": str(tmp_path / "cache")}
+    for key in ("CC", "KNEESTAB_BACKEND"):
+        env.pop(key, None)
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
+                         text=True, timeout=300)
+    res = _json(out)
+    assert res["backend"] == "interpreter" and len(res["warnings"]) == 1
+    assert "no C compiler" in res["warnings"][0]
+    ref = _json(_probe(tmp_path / "ok"))
+    assert res["Ge"] == pytest.approx(ref["Ge"], rel=1e-12)
+
+
+@pytest.mark.slow
 def test_failing_compiler_falls_back(tmp_path):
     bad = tmp_path / "badcc"
     bad.write_text("#!/bin/sh\nif [ \"$1\" = --version ]; then echo badcc 1.0; exit 0; fi\n"
