@@ -104,6 +104,11 @@ def test_cycle_section_floquet_and_perturbations(comparison, tmp_path):
     paths = write_report(comparison, tmp_path)
     md = paths["markdown"].read_text()
     assert "## Is the cycle really stable?" in md and "Floquet multipliers" in md
+    # the effort comparison: an effort only where the solution is valid
+    assert "### Optimal co-activation" in md
+    for key, v in d["variants"].items():
+        for row in v["cycle"]["effort_comparison"].values():
+            assert (row["effort"] is not None) == row["valid"]
     for name in ("activation_regions", "floquet_multipliers", "perturbations"):
         assert paths[name].read_bytes()[:4] == b"\x89PNG"
 
