@@ -13,7 +13,7 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
 from .muscle import CURVES
-from .program import UNDEFINED, Assign, Newton, Program, Select
+from .program import UNDEFINED, Assign, Program, Select
 
 
 def _expand(expr):

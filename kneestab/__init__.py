@@ -6,7 +6,6 @@ for the analytical conditions.
 """
 from __future__ import annotations
 
-from . import backend as _backend
 from .errors import (ArtefactError, BackendWarning, InputError, KernelError, KneestabError,
                      ParameterError, RangeError)
 from .floquet import FloquetResult, IntegrationError, floquet_multipliers

@@ -10,7 +10,6 @@ mass, zero except during an impulse perturbation.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
