@@ -237,9 +237,9 @@ class CompiledBackend:
     """One variant's kernels driven by the C batch loop on NumPy buffers (ctypes)."""
     name = "compiled"
 
-    def __init__(self, library: Path):
+    def __init__(self, library: Path, load_as: str | None = None):
         self.library = library
-        self._lib = ctypes.CDLL(str(library.resolve()))
+        self._lib = ctypes.CDLL(load_as or str(library.resolve()))
         if self._lib.ks_abi_version() != 2:
             raise KernelError(f"{library} has an unexpected ABI version")
         self._batch = self._lib.ks_batch
@@ -351,7 +351,7 @@ class Kernels:
             if variant in self._compiled:
                 return self._compiled[variant]
             try:
-                backend = CompiledBackend(build_library(self.artefacts, variant))
+                backend = self._load(variant)
             except (KernelError, OSError) as exc:
                 if self.choice == "compiled":
                     raise
@@ -363,6 +363,21 @@ class Kernels:
                 return self._interpreter
             self._compiled[variant] = backend
             return backend
+
+    def _load(self, variant: str) -> "CompiledBackend":
+        """The compiled library; one that loads but is not what this kneestab expects (an
+        unknown ABI, missing symbols) is discarded and rebuilt once."""
+        path = build_library(self.artefacts, variant)
+        try:
+            return CompiledBackend(path)
+        except (KernelError, OSError, AttributeError):
+            for stale in (path, path.with_name(path.name + ".sha256")):
+                stale.unlink(missing_ok=True)
+            path = build_library(self.artefacts, variant)
+            # another spelling of the path: the dynamic loader would return the discarded
+            # library, still loaded under the old one
+            return CompiledBackend(path, load_as=os.path.join(str(path.resolve().parent), ".",
+                                                              path.name))
 
     def dynamics(self, variant: str):
         """Eq. 10 of ``variant`` as a CasADi Function with derivatives: the compiled library

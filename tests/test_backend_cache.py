@@ -94,6 +94,23 @@ def test_corrupt_cached_library_is_rebuilt_not_loaded(tmp_path, damage):
 
 
 @pytest.mark.slow
+def test_library_with_a_wrong_abi_is_rebuilt(tmp_path):
+    """A cached library with a valid digest but the wrong ABI (e.g. left by another kneestab
+    version): detected when loaded, rebuilt, and the compiled kernels run."""
+    import hashlib
+    first = _json(_probe(tmp_path))
+    lib = next((tmp_path / "cache").glob("kneestab-hinge_mono-*.so"))
+    fake = tmp_path / "fake.c"
+    fake.write_text("int ks_abi_version(void) { return 99; }\n")
+    subprocess.run(["cc", "-shared", "-fPIC", str(fake), "-o", str(lib)], check=True)
+    lib.with_name(lib.name + ".sha256").write_text(
+        hashlib.sha256(lib.read_bytes()).hexdigest() + "\n")
+    again = _json(_probe(tmp_path))
+    assert again["backend"] == "compiled" and again["Ge"] == first["Ge"]
+    assert not again["warnings"]
+
+
+@pytest.mark.slow
 def test_stale_casadi_version_builds_a_new_library(tmp_path, monkeypatch):
     from kneestab import backend
     monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
