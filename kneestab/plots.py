@@ -259,6 +259,9 @@ def perturbation_figure(studies: dict):
                              squeeze=False, constrained_layout=True)
     for row, (what, attr) in zip(axes, rows):
         for ax, (label, s) in zip(row, studies.items()):
+            if not getattr(s, attr):
+                ax.text(0.5, 0.5, "no verified Floquet optimum" if attr == "optimal_responses"
+                        else "no simulation", ha="center", va="center", transform=ax.transAxes)
             for r in getattr(s, attr):
                 d = np.where(r.deviation > 0, r.deviation, np.nan)  # an impulse starts at 0
                 line, = ax.semilogy(r.t, d, lw=1, label=str(r.perturbation))
