@@ -262,7 +262,7 @@ class CompiledBackend:
         """Evaluate ``function`` on n samples.
 
         ``fields``: one float64 array per sample input, of length n or 1 (broadcast).
-        Returns the outputs (n_out, n) and the number of NaN outputs.
+        Returns the outputs (n_out, n) and the number of non-finite (NaN or inf) outputs.
         """
         fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
         fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
@@ -314,7 +314,7 @@ class InterpreterBackend:
             if width < chunk:  # pad the last block to the mapped width
                 block = np.hstack([block, np.repeat(block[:, -1:], chunk - width, axis=1)])
             out[:, start:start + width] = mapped(block, *fixed).full()[:, :width]
-        return out, int(np.isnan(out).sum())
+        return out, int((~np.isfinite(out)).sum())
 
 
 _lock = threading.Lock()

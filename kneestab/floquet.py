@@ -8,12 +8,11 @@ asymptotically stable iff all |mu| < 1.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, KneestabError
+from .errors import InputError, KneestabError, finite, positive
 
 
 class IntegrationError(KneestabError, RuntimeError):
@@ -41,8 +40,24 @@ class FloquetResult:
         return np.log(self.multipliers.astype(complex)) / self.period
 
 
+#: evaluations of A(t) after which ``monodromy`` gives up (DOP853 takes 12 per step; a stiff
+#: A, e.g. an eigenvalue of -1e6 over a period of 1 s, would otherwise run for minutes)
+MAX_EVALUATIONS = 200_000
+
+
+class _TooMuchWork(Exception):
+    pass
+
+
 def _matrix(A, t: float, n: int | None = None) -> np.ndarray:
-    a = np.asarray(A(t), dtype=float)
+    value = A(t)
+    if np.iscomplexobj(value):
+        raise InputError(f"A({t:g}) must be real, got complex values")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"A({t:g}) must be a square 2-D array of numbers, got "
+                         f"{type(value).__name__}") from None
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise InputError(f"A({t:g}) must be a square 2-D array, got shape {a.shape}")
     if n is not None and a.shape[0] != n:
@@ -58,17 +73,25 @@ def monodromy(A, period: float, *, t0: float = 0.0, rtol: float = 1e-10,
     Runge-Kutta with error control)."""
     from scipy.integrate import solve_ivp
 
-    period, t0 = float(period), float(t0)
-    if not (math.isfinite(period) and period > 0):
-        raise InputError(f"period must be finite and > 0, got {period}")
+    period = positive("period", period)
+    t0 = finite("t0", t0)
     n = _matrix(A, t0).shape[0]
+    calls = [0]
 
     def rhs(t, y):
+        calls[0] += 1
+        if calls[0] > MAX_EVALUATIONS:
+            raise _TooMuchWork
         return (_matrix(A, t, n) @ y.reshape(n, n)).ravel()
 
-    with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported below
-        sol = solve_ivp(rhs, (t0, t0 + period), np.eye(n).ravel(), method="DOP853", rtol=rtol,
-                        atol=atol)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported below
+            sol = solve_ivp(rhs, (t0, t0 + period), np.eye(n).ravel(), method="DOP853",
+                            rtol=rtol, atol=atol)
+    except _TooMuchWork:
+        raise IntegrationError(f"integrating the variational equation over one period took "
+                               f"more than {MAX_EVALUATIONS} evaluations of A(t): the system is "
+                               "too stiff (or the period too long) for DOP853") from None
     if sol.status != 0 or not np.isfinite(sol.y[:, -1]).all():
         raise IntegrationError(f"integrating the variational equation over one period failed: "
                                f"{sol.message}")
@@ -82,4 +105,4 @@ def floquet_multipliers(A, period: float, *, t0: float = 0.0, rtol: float = 1e-1
     fails."""
     phi = monodromy(A, period, t0=t0, rtol=rtol, atol=atol)
     mu = np.linalg.eigvals(phi)
-    return FloquetResult(mu[np.argsort(-np.abs(mu))], phi, float(period))
+    return FloquetResult(mu[np.argsort(-np.abs(mu))], phi, positive("period", period))

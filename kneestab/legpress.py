@@ -61,6 +61,9 @@ from .trials import KINDS, LegPressTrial
 MAX_TRIALS = 8
 #: fewest samples a trial must have
 MIN_SAMPLES = 5
+#: most samples a simulated trial may have (1000 s at 1 kHz): beyond, duration * rate is a
+#: mistake, and the simulation would not end in reasonable time or memory
+MAX_SAMPLES = 1_000_000
 #: an isometric trial's X may vary by at most this much (m): it is held at its mean
 ISOMETRIC_X_TOLERANCE = 0.01
 #: CVODES tolerances for fitting and simulating (far below any measurement noise)
@@ -286,6 +289,9 @@ def simulate_legpress(params: Mapping | None, load_mass: float, inclination: flo
     X0 = finite("X0", X0, InputError)
     if duration <= 0 or rate <= 0:
         raise InputError(f"duration and rate must be > 0, got {duration}, {rate}")
+    if not duration * rate < MAX_SAMPLES:
+        raise InputError(f"duration * rate = {duration:g} s * {rate:g} Hz gives more than "
+                         f"{MAX_SAMPLES} samples (MAX_SAMPLES)")
     n = int(math.floor(duration * rate + 1e-9)) + 1
     if n < MIN_SAMPLES:
         raise InputError(f"duration * rate gives {n} samples; need at least {MIN_SAMPLES}")

@@ -17,6 +17,12 @@ FLEXORS = ("mono", "bi", "bi_geometric")
 #: |X(q) - X| / X accepted after the in-kernel Newton inversion. Newton itself converges to a
 #: few ulp (the tests check it); X(q) is evaluated to eps*(lo+lu)/X, hence the relative form.
 NEWTON_TOLERANCE = 1e-12
+#: a NaN of the geometry within this fraction of the range's width from one of its ends is
+#: the degenerate end itself (e.g. the fully folded hinge knee), reported as a RangeError
+RANGE_END_MARGIN = 1e-6
+#: the fields that are NaN where no activation reproduces FG (``solvable`` False)
+_UNDEFINED_WHERE_UNSOLVABLE = frozenset({"Ee", "Ef", "a1", "a2", "FG_model", "eig1_re",
+                                         "eig1_im", "eig2_re", "eig2_im"})
 
 
 @dataclass(frozen=True)
@@ -126,7 +132,14 @@ class Model:
         if not np.all(np.isfinite(derived)):
             bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
             raise ParameterError(f"parameters give non-finite derived quantities {bad}")
-        return derived, (float(out[n_derived]), float(out[n_derived + 1]))
+        lo, hi = float(out[n_derived]), float(out[n_derived + 1])
+        if not lo < hi:  # e.g. a hinge thigh of 1e-41 m: |lo - lu| = lo + lu in floating point
+            raise ParameterError(f"impossible parameters: the valid range of X ({lo:g}, {hi:g}) "
+                                 f"m is empty ({self._describe_range_parameters()})")
+        return derived, (lo, hi)
+
+    def _describe_range_parameters(self) -> str:
+        return ", ".join(f"{n}={self._values[n]:g}" for n in ("lo", "lu") if n in self._values)
 
     @property
     def valid_range(self) -> tuple[float, float]:
@@ -166,13 +179,16 @@ class Model:
         data = _as_arrays({"X": X})
         self._check_range(data["X"])
         meta = self._meta["kinematics"]
-        out, nan_count = self._kernels.run(meta["function"], [data["X"]], data["X"].size,
+        out, nonfinite = self._kernels.run(meta["function"], [data["X"]], data["X"].size,
                                                 [self._vector, self._derived], meta["n_out"],
                                                 _backend.threads_for(data["X"].size))
-        if nan_count:
+        if nonfinite and np.isnan(out).any():  # the count includes infinities
             i = int(np.argmax(np.isnan(out).any(axis=0)))
+            self._check_range_end(data["X"], i, "the kinematics")
             raise KernelError(f"kinematics produced NaN at X[{i}]={data['X'][i]:g}")
-        return dict(zip(meta["outputs"], out))
+        out = dict(zip(meta["outputs"], out))
+        _check_finite(out, data, nonfinite)
+        return out
 
     @property
     def _kernels(self):
@@ -211,11 +227,12 @@ class Model:
         fields = [data["X"], data["V"], data["FG"], data.get("Ee", zero), data.get("Ef", zero),
                   np.ones(1) if prescribed else zero]
         meta = self._meta["sample"]
-        out, nan_count = self._kernels.run(meta["function"], fields, n,
+        out, nonfinite = self._kernels.run(meta["function"], fields, n,
                                                 [self._vector, self._derived], meta["n_out"],
                                                 _backend.threads_for(n))
         fields = dict(zip(meta["outputs"], out))
-        self._check_output(fields, data["X"], nan_count)
+        self._check_output(fields, data["X"], nonfinite)
+        _check_finite(fields, data, nonfinite)
         return Result(fields, data, prescribed, self)
 
     def _check_range(self, X: np.ndarray) -> None:
@@ -228,20 +245,32 @@ class Model:
             raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
                              f"{left}{lo:.6g}, {hi:.6g}{right} m ({rng['note']})")
 
-    def _check_output(self, fields: dict, X: np.ndarray, nan_count: int) -> None:
+    def _check_range_end(self, X: np.ndarray, i: int, what: str) -> None:
+        """RangeError if X[i], where a kernel gave NaN, is the degenerate end of the range."""
+        lo, hi = self._range
+        if min(X[i] - lo, hi - X[i]) <= RANGE_END_MARGIN * (hi - lo):
+            raise RangeError(f"X[{i}] = {X[i]:g} m is too close to the end of the {self.knee} "
+                             f"knee's range ({lo:.6g}, {hi:.6g}) m for the kernels: {what} is "
+                             "undefined there")
+
+    def _check_output(self, fields: dict, X: np.ndarray, nonfinite: int) -> None:
         resid = np.abs(fields["newton_residual"])
-        bad = ~(resid <= NEWTON_TOLERANCE * np.maximum(1.0, self._range[1] / X))
+        with np.errstate(over="ignore"):  # X a denormal: the bound is inf, as it should be
+            bad = ~(resid <= NEWTON_TOLERANCE * np.maximum(1.0, self._range[1] / X))
         if bad.any():
             i = int(np.argmax(bad))
             raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
                               f"(residual {resid[i]:.3g} m)")
-        if nan_count == 0:
+        if nonfinite == 0:
             return
         undefined_ok = fields["solvable"] == 0
         for name, values in fields.items():
-            bad = np.isnan(values) & ~undefined_ok
+            bad = np.isnan(values)
+            if name in _UNDEFINED_WHERE_UNSOLVABLE:
+                bad &= ~undefined_ok
             if bad.any():
                 i = int(np.argmax(bad))
+                self._check_range_end(X, i, name)
                 raise KernelError(f"kernel produced NaN in {name} at sample {i} "
                                   f"(X={X[i]:g}); please report this")
 
@@ -249,6 +278,25 @@ class Model:
         changed = {k: v for k, v in self._values.items() if v != self._info[k].default}
         extra = "".join(f", {k}={v:g}" for k, v in changed.items())
         return f"Model(knee={self.knee!r}, flexor={self.flexor!r}{extra})"
+
+
+def _check_finite(fields: dict, data: dict, nonfinite: int) -> None:
+    """InputError naming the sample if some output overflowed to +-inf: finite inputs at the
+    edge of what the model represents (X next to the end of its range, an absurd force or
+    velocity). ``nonfinite``: the kernels' count of NaN and inf outputs (0: nothing to do);
+    NaN is handled by ``_check_output``."""
+    if nonfinite == 0:
+        return
+    bad = np.zeros(data["X"].size, dtype=bool)
+    for values in fields.values():
+        bad |= np.isinf(values)
+    if bad.any():
+        i = int(np.argmax(bad))
+        name = next(n for n, v in fields.items() if np.isinf(v[i]))
+        given = ", ".join(f"{k}[{i}]={v[i]:g}" for k, v in data.items())
+        raise InputError(f"{given} gives {name} = {fields[name][i]:g}: the input is beyond "
+                         "what the model represents in floating point (X at the end of its "
+                         "range, or an absurd force or velocity)")
 
 
 def _as_arrays(arrays: dict) -> dict[str, np.ndarray]:

@@ -120,7 +120,11 @@ def _butter(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
     if cutoff >= nyquist:
         raise InputError(f"cutoff {cutoff:g} Hz must be below the Nyquist frequency "
                          f"{nyquist:g} Hz (rate {rate:g} Hz / 2)")
-    return butter(int(order), cutoff, btype=kind, fs=rate, output="sos")
+    try:
+        return butter(int(order), cutoff, btype=kind, fs=rate, output="sos")
+    except ValueError as exc:  # e.g. a denormal cutoff / Nyquist ratio that rounds to 0
+        raise InputError(f"cutoff {cutoff:g} Hz at rate {rate:g} Hz gives no filter: "
+                         f"{exc}") from None
 
 
 def _filtfilt(sos, x: np.ndarray, rate: float, cutoff: float, name: str) -> np.ndarray:
@@ -160,12 +164,18 @@ def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
     """
     X = _vector("X", X, min_size=3)
     t = _time(t, X.size)
-    V = np.gradient(X, t, edge_order=2)
-    h1, h2 = np.diff(t)[:-1], np.diff(t)[1:]
-    A = np.empty_like(X)
-    A[1:-1] = 2.0 * ((X[2:] - X[1:-1]) / h2 - (X[1:-1] - X[:-2]) / h1) / (h1 + h2)
-    edge = np.gradient(V, t, edge_order=2)
-    A[0], A[-1] = edge[0], edge[-1]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        V = np.gradient(X, t, edge_order=2)
+        h1, h2 = np.diff(t)[:-1], np.diff(t)[1:]
+        A = np.empty_like(X)
+        A[1:-1] = 2.0 * ((X[2:] - X[1:-1]) / h2 - (X[1:-1] - X[:-2]) / h1) / (h1 + h2)
+        edge = np.gradient(V, t, edge_order=2)
+        A[0], A[-1] = edge[0], edge[-1]
+    bad = ~(np.isfinite(V) & np.isfinite(A))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"the derivatives of X overflow at X[{i}] = {X[i]:g} (t[{i}] = "
+                         f"{t[i]:g} s): X or its steps are too large for floating point")
     return V, A
 
 
@@ -466,7 +476,12 @@ def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
     """
     env = _vector("envelope", envelope)
     mvc = positive("mvc_amplitude", mvc_amplitude)
-    return 100.0 * env / mvc
+    with np.errstate(over="ignore"):
+        out = 100.0 * env / mvc
+    if not np.isfinite(out).all():
+        raise InputError(f"mvc_amplitude = {mvc:g} V is too small for the envelope (up to "
+                         f"{np.abs(env).max():g} V): the %MVC overflows")
+    return out
 
 
 def percent_mvc(trial, mvc: dict, *, cutoff: float = CUTOFF_EMG, order: int = 4,

@@ -183,6 +183,8 @@ def _cvodes_status(exc: Exception) -> str:
 
 
 def _state(x0) -> np.ndarray:
+    if np.iscomplexobj(x0):
+        raise InputError(f"x0 must be two finite real numbers (X, V), got {x0!r}")
     try:
         x0 = np.asarray(x0, dtype=float)
     except (TypeError, ValueError):

@@ -878,6 +878,7 @@ def _load_c3d(path) -> _C3DData:
     path = Path(path)
     if not path.is_file():
         raise TrialError("no such file" if not path.exists() else "is not a file", file=path)
+    _probe_c3d(path)
     try:
         c3d = ezc3d.c3d(str(path))
         params = c3d["parameters"]
@@ -889,6 +890,37 @@ def _load_c3d(path) -> _C3DData:
         raise TrialError(f"is not a readable C3D file ({type(exc).__name__}: {exc})",
                          file=path) from None
     return _C3DData(path, c3d, params, pts, residuals, analogs, first_frame)
+
+
+#: seconds a child process may take to parse a C3D file (see ``_probe_c3d``)
+C3D_PROBE_TIMEOUT = 120.0
+_PROBE = ("import sys, ezc3d\n"
+          "c = ezc3d.c3d(sys.argv[1])\n"
+          "try:\n"
+          "    ezc3d.ezc3d.ForcePlatforms(c.c3d_swig).forcePlatforms()\n"
+          "except Exception:\n"
+          "    pass\n")
+
+
+def _probe_c3d(path: Path) -> None:
+    """Parse the file once in a child process: ezc3d (1.7) crashes the interpreter with a
+    segmentation fault on some corrupt parameter sections, instead of raising. A child killed
+    by a signal (or taking too long) becomes a TrialError; a Python exception in the child is
+    left to the reader in this process, which reports it."""
+    import subprocess
+    import sys
+    if not sys.executable:  # embedded interpreter: no child to ask
+        return
+    try:
+        child = subprocess.run([sys.executable, "-c", _PROBE, str(path)],
+                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, timeout=C3D_PROBE_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        raise TrialError(f"is not a readable C3D file (ezc3d did not finish parsing it in "
+                         f"{C3D_PROBE_TIMEOUT:g} s)", file=path) from None
+    if child.returncode < 0:
+        raise TrialError(f"is not a readable C3D file (ezc3d crashed parsing it: signal "
+                         f"{-child.returncode}); the file is corrupt", file=path)
 
 
 @dataclass
@@ -913,6 +945,10 @@ def _c3d_points(data: _C3DData, hip, ankle) -> _Points:
         raise TrialError(f"POINT:RATE must be > 0 Hz, got {point_rate:g}", file=path)
     if n_frames < 2:
         raise TrialError("has only one frame; a trial needs at least two", file=path)
+    if pts.ndim != 3 or pts.shape[0] < 3 or pts.shape[1] < len(labels):
+        raise TrialError(f"POINT:LABELS names {len(labels)} markers, but the file's data "
+                         f"hold {pts.shape[1] if pts.ndim == 3 else 0}; the file is corrupt",
+                         file=path)
     units = list(_param(params, "POINT", "UNITS", []) or [])
     scale = _unit_factor(path, units[0] if units else "", _LENGTH_UNITS, "POINT", "POINT:UNITS",
                          "mm")

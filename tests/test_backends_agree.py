@@ -140,7 +140,7 @@ def test_broadcast_inputs_equal_full_arrays(model, compiled, rng):
 
 
 def test_nan_outputs_are_counted(model, compiled):
-    """The batch loop counts NaN outputs (unsolvable samples: no extensor force)."""
+    """The batch loop counts non-finite outputs (unsolvable samples: no extensor force)."""
     meta = model._meta["sample"]
     lo, hi = model.valid_range
     X = np.array([0.7, 0.8])

@@ -3,7 +3,8 @@
  * Evaluates a CasADi-generated function f(sample[n_sample], fixed_1, ..., fixed_k) -> out[n_out]
  * for n samples. Field j of sample i is fields[j][i * strides[j]] (stride 0 broadcasts one
  * value, so constant inputs need no array); output field j of sample i goes to out[j*n + i].
- * NaN outputs are counted, so the caller inspects them only when there are any.
+ * Non-finite outputs (NaN or +-inf) are counted, so the caller inspects them only when
+ * there are any.
  * Threads split the samples; each has its own work arrays, and the generated code of an SX
  * function is reentrant (it only touches the work arrays it is given).
  */
@@ -71,7 +72,7 @@ static void *ks_run(void *arg) {
       for (int j = 0; j < n_out; ++j) {
         const double y = res_buf[j];
         out[j * n + i] = y;
-        nans += y != y;
+        nans += (y - y) != 0.0;  /* NaN or +-inf: y - y is NaN */
       }
     }
     job->status = status;
@@ -85,7 +86,7 @@ static void *ks_run(void *arg) {
 }
 
 /* Returns 0 on success, -2 on bad arguments, -1 on allocation failure, else the kernel's code;
- * *nan_count receives the number of NaN outputs. */
+ * *nan_count receives the number of non-finite (NaN or +-inf) outputs. */
 int ks_batch(ks_eval_t f, ks_work_t work, const double *const *fields, const long long *strides,
              int n_sample, const double *const *fixed, int n_fixed, double *out, int n_out,
              long long n, int n_threads, long long *nan_count) {
