@@ -132,8 +132,17 @@ class TrialSource:
         return {"file": self.path}
 
 
+class _Sampled:
+    """Trials on one time base ``t``."""
+
+    @property
+    def rate(self) -> float:
+        """Mean sampling rate (Hz) = (n - 1) / duration."""
+        return _mean_rate(self.t)
+
+
 @dataclass
-class KneeBendTrial:
+class KneeBendTrial(_Sampled):
     """One knee-bend recording: leg extension X(t) (hip-ankle distance), vertical ground
     reaction force FG(t), raw EMG channels by muscle name, body mass."""
     name: str
@@ -145,14 +154,9 @@ class KneeBendTrial:
     metadata: dict = field(default_factory=dict)
     source: TrialSource | None = field(default=None, repr=False, compare=False)
 
-    @property
-    def rate(self) -> float:
-        """Mean sampling rate (Hz) = (n - 1) / duration."""
-        return _mean_rate(self.t)
-
 
 @dataclass
-class LegPressTrial:
+class LegPressTrial(_Sampled):
     """One leg-press trial: leg extension X(t) and the force at the feet F(t) against a load
     ``load_mass`` on a sledge inclined by ``inclination`` (rad); ``kind`` is "concentric"
     (a maximal push from rest) or "isometric" (X held fixed)."""
@@ -166,14 +170,9 @@ class LegPressTrial:
     metadata: dict = field(default_factory=dict)
     source: TrialSource | None = field(default=None, repr=False, compare=False)
 
-    @property
-    def rate(self) -> float:
-        """Mean sampling rate (Hz) = (n - 1) / duration."""
-        return _mean_rate(self.t)
-
 
 @dataclass
-class EmgRecording:
+class EmgRecording(_Sampled):
     """EMG without kinematics, e.g. a maximum-voluntary-contraction (MVC) trial: raw EMG (V)
     by muscle name on the time base ``t`` (s)."""
     name: str
@@ -181,10 +180,6 @@ class EmgRecording:
     emg: dict[str, np.ndarray]
     metadata: dict = field(default_factory=dict)
     source: TrialSource | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def rate(self) -> float:
-        return _mean_rate(self.t)
 
 
 def _mean_rate(t) -> float:
