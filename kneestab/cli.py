@@ -169,9 +169,7 @@ def _analyze(args) -> int:
 def _fit(args) -> int:
     from . import legpress
     from .errors import InputError
-    from .io import atomic_write_json, atomic_write_text, save_figure
-    from .paramfile import read_params, write_params
-    from .plots import close
+    from .paramfile import read_params
     from .trials import LegPressTrial, read_trial
 
     params = read_params(args.params)[0] if args.params else {}
@@ -191,26 +189,9 @@ def _fit(args) -> int:
           flush=True)
     fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
                                 max_iterations=args.max_iterations, verbose=True)
-    out = Path(args.out)
-    estimates = {k: fit.params[k] for k in fitted}
     geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
-    paths = {"parameters": write_params(
-        out / "parameters.toml", {**geometry, **{k: estimates[k] for k in fitted
-                                                 if k != "activation_rate"}},
-        legpress={"activation_rate": estimates["activation_rate"]},
-        provenance={"source": "kneestab fit", "trials": [t.name for t in trials],
-                    "converged": fit.converged, "confidence": fit.confidence,
-                    **{f"ci_{k}": list(v) for k, v in fit.ci.items()},
-                    "not_identifiable": fit.not_identifiable})}
+    paths = legpress.write_report(fit, args.out, geometry)
     summary = fit.summary()
-    paths["json"] = atomic_write_json(out / "fit.json", fit.to_dict())
-    paths["markdown"] = atomic_write_text(out / "fit.md", "\n".join(
-        ["# kneestab fit: leg-press identification", "", "```", summary, "```", "",
-         "Figure: fit.png (measured vs simulated force and position per trial). The "
-         "estimates are in parameters.toml, readable by `kneestab analyze --params`.", ""]))
-    fig = fit.figure()
-    paths["figure"] = save_figure(fig, out / "fit.png", dpi=110)
-    close(fig)
     print(summary)
     print("report: " + ", ".join(str(p) for p in paths.values()))
     return 0 if fit.converged else 3

@@ -62,10 +62,8 @@ def run(out, *, samples: int = 400, progress=print) -> dict:
     from . import legpress
     from .analyze import analyze, write_report as write_analysis
     from .compare import compare, write_report as write_comparison
-    from .io import atomic_write_json, atomic_write_text, save_figure
     from .model import Model
-    from .paramfile import read_params, write_params
-    from .plots import close
+    from .paramfile import read_params
     from .processing import mvc_amplitude
     from .trials import read_emg_csv, read_trial
 
@@ -79,15 +77,8 @@ def run(out, *, samples: int = 400, progress=print) -> dict:
              if k in legpress.fitted_names()}  # 40 % off, to show it converges
     fit = legpress.fit_legpress(trials, start=start, fixed=geometry)
     progress(fit.summary())
-    estimates = {k: fit.params[k] for k in ("fiso_e", "vmax_e", "pmax_e")}
-    fitted_file = write_params(out / "fit" / "parameters.toml", {**subject, **estimates},
-                               legpress={"activation_rate": fit.params["activation_rate"]},
-                               provenance={"source": "kneestab demo fit"})
-    atomic_write_json(out / "fit" / "fit.json", fit.to_dict())
-    atomic_write_text(out / "fit" / "fit.md", "```\n" + fit.summary() + "\n```\n")
-    fig = fit.figure()
-    save_figure(fig, out / "fit" / "fit.png", dpi=110)
-    close(fig)
+    fitted_file = legpress.write_report(fit, out / "fit", subject,
+                                        "kneestab demo fit")["parameters"]
 
     progress("2/3 analyze: the knee-bend trial with the fitted muscle parameters")
     params, _ = read_params(fitted_file)

@@ -1118,3 +1118,34 @@ def legpress_figure(fit: LegPressFit, title: str | None = None):
     fig.suptitle(title or (f"leg-press fit ({'converged' if fit.converged else 'NOT converged'}"
                            f"): {est}"), fontsize=10)
     return fig
+
+
+def write_report(fit: LegPressFit, out, subject: Mapping | None = None,
+                 source: str = "kneestab fit") -> dict:
+    """parameters.toml (``subject``'s values with the estimates of fiso_e, vmax_e, pmax_e in
+    [parameters], activation_rate in [legpress]; readable by ``kneestab analyze --params``),
+    fit.json, fit.md and fit.png into ``out`` (atomic writes); returns their paths."""
+    from pathlib import Path
+
+    from .io import atomic_write_json, atomic_write_text, save_figure
+    from .paramfile import write_params
+    from .plots import close
+
+    out = Path(out)
+    muscle = {k: v for k, v in fit.params.items() if k != "activation_rate"}
+    paths = {"parameters": write_params(
+        out / "parameters.toml", {**dict(subject or {}), **muscle},
+        legpress={"activation_rate": fit.params["activation_rate"]},
+        provenance={"source": source, "trials": [t.name for t in fit.trials],
+                    "converged": fit.converged, "confidence": fit.confidence,
+                    **{f"ci_{k}": list(v) for k, v in fit.ci.items()},
+                    "not_identifiable": fit.not_identifiable})}
+    paths["json"] = atomic_write_json(out / "fit.json", fit.to_dict())
+    paths["markdown"] = atomic_write_text(out / "fit.md", "\n".join(
+        ["# kneestab fit: leg-press identification", "", "```", fit.summary(), "```", "",
+         "Figure: fit.png (measured vs simulated force and position per trial). The "
+         "estimates are in parameters.toml, readable by `kneestab analyze --params`.", ""]))
+    fig = fit.figure()
+    paths["figure"] = save_figure(fig, out / "fit.png", dpi=110)
+    close(fig)
+    return paths
