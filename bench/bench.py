@@ -18,9 +18,10 @@ mcr-bi: each set is one ``Model.with_params`` + one ``Model.evaluate``.
 
 Each time is the best of several repeats; contenders are interleaved (order rotated every
 repeat) so that noise from other work on the machine hits all of them alike. Then: peak
-memory of ``Model.evaluate`` at 10⁶ samples, the time of ``make derive``, of a cold compile
-and of a warm ``import kneestab`` + first ``evaluate``. Prints Markdown and writes it
-atomically to bench/RESULTS.md.
+memory of ``Model.evaluate`` at 10⁶ samples, the time of ``make derive``, of a cold compile,
+of ``kneestab build`` on an empty cache, of a warm ``import kneestab`` + first ``evaluate``,
+of one simulated cycle and its Floquet multipliers (compiled vs interpreted dynamics) and of
+reading a trial (CSV, C3D). Prints Markdown and writes it atomically to bench/RESULTS.md.
 """
 from __future__ import annotations
 
@@ -415,6 +416,44 @@ def run_warm_start(repeats=5) -> dict:
     return best
 
 
+
+def run_full_build() -> dict:
+    """``python -m kneestab build`` on an empty cache: every variant's kernels and dynamics."""
+    with tempfile.TemporaryDirectory(prefix="kneestab-cache-") as cache:
+        t0 = time.perf_counter()
+        done = subprocess.run([PY, "-m", "kneestab", "build"], capture_output=True, text=True,
+                              env=child_env(KNEESTAB_CACHE=cache), timeout=1800)
+        wall = time.perf_counter() - t0
+        if done.returncode != 0:
+            raise RuntimeError("kneestab build failed:\n" + done.stderr[-3000:])
+        libs = len(list(Path(cache).glob("kneestab-*.so")))
+    return {"wall": wall, "libraries": libs}
+
+
+TRIALS_SCRIPT = r"""
+import json, time
+from pathlib import Path
+from kneestab import trials
+data = Path(trials.__file__).parent / "demo_data"
+out = {}
+for name, call in (("csv", lambda: trials.read_trial(data / "bends.csv")),
+                   ("c3d", lambda: trials.read_trial(data / "bends.c3d")),
+                   ("probe", lambda: trials._probe_c3d(data / "bends.c3d"))):
+    call()
+    best = 1e9
+    for _ in range(5):
+        t0 = time.perf_counter(); call(); best = min(best, time.perf_counter() - t0)
+    out[name] = best
+print(json.dumps(out))
+"""
+
+
+def run_trials() -> dict:
+    """Reading the demo knee-bend trial: CSV, C3D (which first parses the file in a child
+    process, so that a corrupt file cannot crash the caller), and that child alone."""
+    _, inner = _timed_script(TRIALS_SCRIPT, child_env())
+    return inner
+
 # --- simulation ----------------------------------------------------------------------------
 
 SIMULATION_SCRIPT = r"""
@@ -507,7 +546,8 @@ def _met(ok: bool) -> str:
     return "**met**" if ok else "**not met**"
 
 
-def report(contenders, best, memory, derive, cold, warm, sweep, simulation, elapsed) -> str:
+def report(contenders, best, memory, derive, cold, warm, sweep, simulation, build, trial_io,
+           elapsed) -> str:
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     threads = {n: ks_backend.threads_for(n) for n in SIZES}
     lines = [
@@ -623,6 +663,8 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, elap
         f"| cold compile: fresh KNEESTAB_CACHE, `import kneestab; kneestab.Model()` | "
         f"{cold['wall']:.2f} | {cold['import'] + cold['model']:.2f} (import {cold['import']:.2f}, "
         f"Model() incl. compile {cold['model']:.2f}) | |",
+        f"| `kneestab build` on an empty cache ({build['libraries']} libraries: the kernels "
+        f"and the Eq. 10 dynamics of all six variants) | {build['wall']:.1f} | | |",
         f"| warm: `import kneestab` + first `evaluate` of 400 samples (best of 5) | "
         f"{warm['wall']:.3f} | {warm['total']:.3f} (import {warm['import']:.3f}) | target "
         f"< {TARGETS['warm']:g} s: {_met(warm['total'] < TARGETS['warm'])} in-process, "
@@ -642,6 +684,15 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, elap
                      f"{i['simulate'] / c['simulate']:.1f}x | {c['floquet'] * 1e3:.1f} | "
                      f"{i['floquet'] * 1e3:.1f} | {i['floquet'] / c['floquet']:.1f}x |")
     lines += [
+        "", "## Reading a trial", "",
+        "The demo subject's knee-bend trial (`kneestab/demo_data/bends.*`, "
+        "`kneestab.read_trial`, best of 5). A C3D file is first parsed by ezc3d in a child "
+        "process, so that a corrupt file that would crash ezc3d raises TrialError instead; "
+        "the last row is that child alone.", "",
+        "| read | ms |", "|---|---:|",
+        f"| CSV | {trial_io['csv'] * 1e3:.1f} |",
+        f"| C3D, including the child-process parse | {trial_io['c3d'] * 1e3:.1f} |",
+        f"| of which the child-process parse | {trial_io['probe'] * 1e3:.1f} |",
         "", f"Benchmark wall time: {elapsed:.0f} s.", "",
     ]
     return "\n".join(lines)
@@ -680,8 +731,12 @@ def main() -> int:
     warm = run_warm_start()
     log("simulation of one cycle, compiled vs interpreted dynamics ...")
     simulation = run_simulation()
-    text = report(contenders, best, memory, derive, cold, warm, sweep, simulation,
-                  time.perf_counter() - t_start)
+    log("kneestab build on an empty cache ...")
+    build = run_full_build()
+    log("reading a trial (CSV, C3D) ...")
+    trial_io = run_trials()
+    text = report(contenders, best, memory, derive, cold, warm, sweep, simulation, build,
+                  trial_io, time.perf_counter() - t_start)
     print(text)
     atomic_write_text(BENCH / "RESULTS.md", text)
     log(f"wrote {BENCH / 'RESULTS.md'}")

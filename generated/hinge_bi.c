@@ -102,14 +102,14 @@ CASADI_SYMBOL_EXPORT int hinge_bi_casadi_int_size(void) { return (int) sizeof(ca
 CASADI_SYMBOL_EXPORT int hinge_bi_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {28, 1, 1};
-static const casadi_int casadi_s1[3] = {43, 1, 1};
+static const casadi_int casadi_s1[3] = {45, 1, 1};
 static const casadi_int casadi_s2[3] = {6, 1, 1};
 static const casadi_int casadi_s3[3] = {29, 1, 1};
 static const casadi_int casadi_s4[3] = {39, 1, 1};
 static const casadi_int casadi_s5[3] = {1, 1, 1};
 static const casadi_int casadi_s6[3] = {20, 1, 1};
 
-/* hinge_bi_prepare:(params[28])->(out[43]) */
+/* hinge_bi_prepare:(params[28])->(out[45]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -703,47 +703,54 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a26-a08);
   a17=casadi_fabs(a17);
   if (res[0]!=0) res[0][29]=a17;
-  a26=(a26+a08);
-  if (res[0]!=0) res[0][30]=a26;
+  a17=(a26+a08);
+  if (res[0]!=0) res[0][30]=a17;
   a03=(a03-a02);
   if (res[0]!=0) res[0][31]=a03;
   a06=(a06-a02);
   if (res[0]!=0) res[0][32]=a06;
+  a06=1000000.;
+  a02=(a06*a08);
+  a02=(a02-a26);
+  if (res[0]!=0) res[0][33]=a02;
+  a06=(a06*a26);
+  a06=(a06-a08);
+  if (res[0]!=0) res[0][34]=a06;
   a06=2.5000000000000000e-01;
   a19=(a06*a19);
   a19=(a19*a10);
   a19=(a19-a09);
-  if (res[0]!=0) res[0][33]=a19;
-  if (res[0]!=0) res[0][34]=a21;
+  if (res[0]!=0) res[0][35]=a19;
+  if (res[0]!=0) res[0][36]=a21;
   a21=arg[0]? arg[0][15] : 0;
   a21=(a12-a21);
   a19=-5.0000000000000000e-01;
   a09=arg[0]? arg[0][14] : 0;
   a09=(a19*a09);
   a21=(a21+a09);
-  if (res[0]!=0) res[0][35]=a21;
+  if (res[0]!=0) res[0][37]=a21;
   a21=arg[0]? arg[0][16] : 0;
   a21=(a21-a12);
   a21=(a21+a09);
-  if (res[0]!=0) res[0][36]=a21;
-  if (res[0]!=0) res[0][37]=a15;
+  if (res[0]!=0) res[0][38]=a21;
+  if (res[0]!=0) res[0][39]=a15;
   a06=(a06*a01);
   a06=(a06*a22);
   a06=(a06-a05);
-  if (res[0]!=0) res[0][38]=a06;
-  if (res[0]!=0) res[0][39]=a23;
+  if (res[0]!=0) res[0][40]=a06;
+  if (res[0]!=0) res[0][41]=a23;
   a18=(a20-a18);
   a23=arg[0]? arg[0][23] : 0;
   a19=(a19*a23);
   a18=(a18+a19);
-  if (res[0]!=0) res[0][40]=a18;
+  if (res[0]!=0) res[0][42]=a18;
   a18=arg[0]? arg[0][25] : 0;
   a18=(a18-a20);
   a18=(a18+a19);
-  if (res[0]!=0) res[0][41]=a18;
+  if (res[0]!=0) res[0][43]=a18;
   a18=arg[0]? arg[0][26] : 0;
   a00=(a00-a18);
-  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][44]=a00;
   return 0;
 }
 

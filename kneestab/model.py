@@ -14,8 +14,10 @@ from .result import Result
 KNEES = ("hinge", "mcr")
 #: "bi" is the paper's biarticular approximation; "bi_geometric" the path it approximates
 FLEXORS = ("mono", "bi", "bi_geometric")
-#: |X(q) - X| / X accepted after the in-kernel Newton inversion. Newton itself converges to a
-#: few ulp (the tests check it); X(q) is evaluated to eps*(lo+lu)/X, hence the relative form.
+#: |X(q) - X| / X_max accepted after the in-kernel Newton inversion, times max(1, X_max/X).
+#: Newton converges to a few ulp (the tests check it), but X(q) is rounded to ~eps*(lo+lu)
+#: whatever X is (so not in metres: a 10 km leg rounds to ~1e-12 m), and the knee angle taken
+#: from X near the folded hinge (X -> 0) to ~eps*(lo+lu)/X.
 NEWTON_TOLERANCE = 1e-12
 #: a NaN of the geometry within this fraction of the range's width from one of its ends is
 #: the degenerate end itself (e.g. the fully folded hinge knee), reported as a RangeError
@@ -255,8 +257,9 @@ class Model:
 
     def _check_output(self, fields: dict, X: np.ndarray, nonfinite: int) -> None:
         resid = np.abs(fields["newton_residual"])
+        hi = self._range[1]
         with np.errstate(over="ignore"):  # X a denormal: the bound is inf, as it should be
-            bad = ~(resid <= NEWTON_TOLERANCE * np.maximum(1.0, self._range[1] / X))
+            bad = ~(resid <= NEWTON_TOLERANCE * hi * np.maximum(1.0, hi / X))
         if bad.any():
             i = int(np.argmax(bad))
             raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "

@@ -398,8 +398,13 @@ def mean_sd(per_cycle: dict, *, skip_nan: bool = False) -> dict[str, MeanSD]:
             a = a[~bad]
             if a.size == 0:
                 raise InputError(f"{name}: no finite value in any cycle")
-        sd = float(np.std(a, ddof=1)) if a.size > 1 else float("nan")
-        out[name] = MeanSD(float(a.mean()), sd, int(a.size))
+        # in units of the largest |value|: sums of values near 1e308 must not overflow
+        scale = float(np.max(np.abs(a))) or 1.0
+        mean = scale * float(np.mean(a / scale))
+        sd = scale * float(np.std(a / scale, ddof=1)) if a.size > 1 else float("nan")
+        if math.isinf(sd):
+            raise InputError(f"{name}: the standard deviation exceeds the float range")
+        out[name] = MeanSD(mean, sd, int(a.size))
     return out
 
 

@@ -41,7 +41,7 @@ def activation_region(res) -> ActivationRegion:
     (a ``Result``; the activations it was evaluated with do not matter)."""
     k = res.model.params["stiffness_margin"]
     ge, gf, FG = res.Ge * res.fme, res.Gf * res.fmf, res.FG
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         low = np.zeros(len(res))
         high = np.ones(len(res))
         # 0 <= Ee = (FG + gf Ef)/ge <= 1 with ge > 0, gf > 0
@@ -53,7 +53,8 @@ def activation_region(res) -> ActivationRegion:
         d = -k - FG * res.S / ge
         high = np.where(c > 0, np.minimum(high, d / c), high)
         low = np.where(c < 0, np.maximum(low, d / c), low)
-        empty = ~ok | (low > high) | ((c == 0) & (d < 0))
+        # a huge FG overflows d/c to inf or NaN: only NaN needs saying (inf empties the region)
+        empty = ~ok | (low > high) | ((c == 0) & (d < 0)) | np.isnan(low) | np.isnan(high)
     low = np.where(empty, np.nan, low)
     high = np.where(empty, np.nan, high)
     return ActivationRegion(res.t, low, high, (FG + gf * low) / ge, (FG + gf * high) / ge)

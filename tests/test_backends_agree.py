@@ -100,6 +100,26 @@ def test_backends_agree_either_side_of_force_length_corners(model, variant, comp
         np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
 
 
+@pytest.mark.parametrize("knee", kneestab.KNEES)
+@pytest.mark.parametrize("changes", [{"lo": 1e4}, {"lo": 1e4, "lu": 1e4}, {"lu": 2e4}],
+                         ids=["long_thigh", "long_leg", "long_shank"])
+def test_long_segments_agree_with_sympy(knee, changes):
+    """Legs far from human size (up to the 1e6 length ratios the constraints allow) still
+    evaluate, and to ~1e-9 of the 30-digit reference: the Newton check scales with the leg."""
+    model = kneestab.Model(knee, "mono").with_params(**changes)
+    lo, hi = model.valid_range
+    X = lo + (hi - lo) * np.linspace(0.7, 0.98, 7)
+    V, FG = np.full(7, 0.137), np.full(7, 800.0)
+    res = model.evaluate(X, V, FG)                   # before the fix: KernelError (Newton)
+    assert np.all(np.abs(res.newton_residual) <= 1e-12 * hi)
+    sample = _sample_matrix(X, V, FG)
+    c, ref = _run(ks_backend.backend_for(model.variant), model, sample), _mp_reference(model, sample)
+    for k, name in enumerate(model._meta["sample"]["outputs"]):
+        if name != "newton_residual":
+            scale = np.nanmax(np.abs(ref[k]))
+            np.testing.assert_allclose(c[k], ref[k], rtol=1e-8, atol=1e-9 * scale, err_msg=name)
+
+
 @pytest.mark.parametrize("variant", VARIANTS, ids=["_".join(v) for v in VARIANTS])
 def test_prepare_agrees_with_sympy(variant, interpreter):
     model = kneestab.Model(*variant)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import collections
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -25,6 +26,9 @@ from kneestab import cli, paramfile, processing, trials
 from kneestab.errors import KneestabError
 from kneestab.floquet import IntegrationError
 from kneestab.trials import KneeBendTrial, LegPressTrial
+
+#: an overflow or invalid operation on the way to a result is a bug even when it is caught
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 #: entry point -> outcome ("result" or the error class) -> cases
 OUTCOMES: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
@@ -209,22 +213,19 @@ def test_with_params(case, data):
     X = np.linspace(lo, hi, 9)[1:-1]
     V = np.linspace(-1, 1, 7)
     FG = np.full(7, 800.0)
-    # KernelError: open bug, see test_absurd_geometry_newton below
-    res = run("with_params+evaluate", lambda: new.evaluate(X, V, FG),
-              allowed=(ValueError, kneestab.KernelError))
+    res = run("with_params+evaluate", lambda: new.evaluate(X, V, FG))
     if res is not None:
         check_result(new, res, X, V, FG)
 
 
-@pytest.mark.xfail(strict=True, raises=kneestab.KernelError,
-                   reason="open: an absurd geometry (a 1e12 m thigh with the MCR knee) passes "
-                          "the prepare kernel's constraints, but the in-kernel Newton inversion "
-                          "of X(q) does not converge; needs a constraint in derivations/")
-def test_absurd_geometry_newton():
-    model = MODELS[("mcr", "mono")].with_params(lo=1e12)
-    lo, hi = model.valid_range
-    X = np.linspace(lo, hi, 9)[1:-1]
-    model.evaluate(X, np.zeros(7), np.full(7, 800.0))
+@pytest.mark.parametrize("knee, changes, named", [
+    ("mcr", {"lo": 1e12}, "lo <= 1e6*lu"), ("hinge", {"lu": 1e7}, "lu <= 1e6*lo"),
+    ("mcr", {"lo": 1e12, "lu": 1e12}, "shorter cruciate ligament")])
+def test_absurd_geometry_refused(knee, changes, named):
+    """Found by fuzzing: a 1e12 m thigh passed the checks, then the in-kernel Newton could not
+    converge (X(q) rounds to ~eps*lo). Such lengths are now impossible parameters."""
+    with pytest.raises(kneestab.ParameterError, match=re.escape(named)):
+        MODELS[(knee, "mono")].with_params(**changes)
 
 
 @fuzz(300)

@@ -100,10 +100,21 @@ def test_wheel_ships_generated_files(tmp_path):
                     str(target), str(wheel)], check=True, capture_output=True)
     probe = ("import kneestab, pathlib; m = kneestab.Model(); "
              "r = m.evaluate([0.75], [0.0], [735.75]); "
+             "kneestab.backend.dynamics_for(m.variant); "
              "print(pathlib.Path(kneestab.__file__).parent, m.backend, r.Ge[0])")
-    env = {**os.environ, "PYTHONPATH": str(target), "KNEESTAB_CACHE": str(tmp_path / "cache")}
+    env = {**os.environ, "PYTHONPATH": str(target), "KNEESTAB_CACHE": str(tmp_path / "cache"),
+           "PYTHONDONTWRITEBYTECODE": "1"}
+    installed = _tree(target)
     out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env,
                          capture_output=True, text=True, check=True)
     where, backend_name, Ge = out.stdout.split()
     assert Path(where) == target / "kneestab" and backend_name == "compiled"
     assert 0.1 < float(Ge) < 0.3
+    # a read-only install location works: compiling and running write nothing into it
+    assert _tree(target) == installed
+
+
+def _tree(root: Path) -> dict:
+    """Every file under ``root`` with its size and modification time."""
+    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+            for p in root.rglob("*") if p.is_file()}

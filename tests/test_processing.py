@@ -199,6 +199,10 @@ def test_mean_sd():
         mean_sd({"a": [1.0, np.nan, 3.0]})
     assert mean_sd({"a": [1.0, np.nan, 3.0]}, skip_nan=True)["a"] == (2.0, pytest.approx(
         np.sqrt(2)), 2)
+    big = mean_sd({"a": [1.7e308, 1.5e308, 1.6e308]})["a"]   # the plain sums overflow
+    assert big == (pytest.approx(1.6e308), pytest.approx(1e307), 3)
+    with pytest.raises(InputError, match="a: the standard deviation exceeds the float range"):
+        mean_sd({"a": [1.7e308, -1.7e308]})
 
 
 # --- EMG --------------------------------------------------------------------------------------

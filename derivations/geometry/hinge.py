@@ -18,6 +18,7 @@ import sympy as sp
 
 from ..parameters import ASSUMED, KNEEEXT, Parameter
 from ..program import Program
+from . import segment_constraints
 
 NAME = "hinge"
 PARAMETERS = [
@@ -115,7 +116,8 @@ def constraints():
     r = ku is allowed (the KneeExt defaults have it): asin(r/ku sin beta) stays defined
     because beta < pi/2 over the whole range."""
     return [(ko - r, "r <= ko (patella within the extensor origin distance)", False),
-            (ku - r, "r <= ku (patella within the tendon insertion distance)", False)]
+            (ku - r, "r <= ku (patella within the tendon insertion distance)", False),
+            *segment_constraints(lo, lu)]
 
 
 def angle_from_extension(X):

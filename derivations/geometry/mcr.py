@@ -27,6 +27,7 @@ import sympy as sp
 
 from ..parameters import ASSUMED, KNEEEXT, Parameter
 from ..program import Program, Select
+from . import MAX_LENGTH_RATIO, segment_constraints
 
 NAME = "mcr"
 MENSCHIK = "[A] inside published ACL 26-38 mm, PCL 37.7+-1.9 mm, link ratio ~1.45"
@@ -243,7 +244,12 @@ class Geometry:
                          for i in range(0, len(items), 2)]
             return items[0]
 
+        shortest = prog.assign("shortest_ligament", sp.Min(*ligament_lengths()))
+        r = MAX_LENGTH_RATIO
         return [
+            *segment_constraints(lo, lu),
+            (r * shortest - (lo + lu), "lo + lu <= 1e6*(shorter cruciate ligament) (leg "
+             "per knee size; beyond it X(theta) rounds away the four-bar's motion)", False),
             (sp.pi - P["flexion_max"], "flexion_max < pi", True),
             (P["flexion_max"] - P["flexion_min"], "flexion_min < flexion_max", True),
             (smallest("min_fourbar", [p["fourbar_h2"] for p in nodes]),
