@@ -174,6 +174,7 @@ class Variant:
         kin = self.geometry.kinematics(q, dsym, prog.assign)
         kin["flexion"] = self.geometry.flexion(q)
         kin["effective_extensor_moment_arm"] = kin["patella_force_ratio"] * kin["tendon_moment_arm"]
+        kin["newton_residual"] = self.geometry.build(q, dsym, prog.namer("inverse"))["X"] - Xs
         prog.outputs = [prog.assign(name, kin[name]) for name in KINEMATICS]
         return prog
 
@@ -290,6 +291,7 @@ class Variant:
 KINEMATICS = ["flexion", "icr_x", "icr_y", "icr_tibia_x", "icr_tibia_y",
               "tendon_moment_arm", "flexor_moment_arm",
               "grf_moment_arm", "patella_force_ratio", "effective_extensor_moment_arm",
+              "newton_residual",
               *[f"{p}_{c}" for p in ("acl_tibia_pos", "pcl_tibia_pos", "patella", "tuberosity",
                                      "ankle") for c in "xy"]]
 

@@ -177,7 +177,8 @@ class Model:
         about it of the patellar tendon, the flexor and the ground reaction force
         (``tendon_moment_arm``, ``flexor_moment_arm``, ``grf_moment_arm``), the patella force
         ratio Fpt/Fq (1 for the hinge) and ``effective_extensor_moment_arm`` = ratio x
-        tendon arm, so that Ge = effective_extensor_moment_arm / grf_moment_arm."""
+        tendon arm, so that Ge = effective_extensor_moment_arm / grf_moment_arm; and
+        ``newton_residual`` X(q) - X of the inversion, checked like ``evaluate``'s."""
         data = _as_arrays({"X": X})
         self._check_range(data["X"])
         meta = self._meta["kinematics"]
@@ -189,6 +190,7 @@ class Model:
             self._check_range_end(data["X"], i, "the kinematics")
             raise KernelError(f"kinematics produced NaN at X[{i}]={data['X'][i]:g}")
         out = dict(zip(meta["outputs"], out))
+        self._check_newton(out["newton_residual"], data["X"])
         _check_finite(out, data, nonfinite)
         return out
 
@@ -255,15 +257,21 @@ class Model:
                              f"knee's range ({lo:.6g}, {hi:.6g}) m for the kernels: {what} is "
                              "undefined there")
 
-    def _check_output(self, fields: dict, X: np.ndarray, nonfinite: int) -> None:
-        resid = np.abs(fields["newton_residual"])
+    def _check_newton(self, resid: np.ndarray, X: np.ndarray) -> None:
+        """KernelError where |X(q) - X| exceeds the bound of NEWTON_TOLERANCE."""
         hi = self._range[1]
+        tight = NEWTON_TOLERANCE * hi
+        if resid.size == 0 or (resid.max() <= tight and resid.min() >= -tight):
+            return  # inside the bound's smallest value: two reductions, no temporary arrays
         with np.errstate(over="ignore"):  # X a denormal: the bound is inf, as it should be
-            bad = ~(resid <= NEWTON_TOLERANCE * hi * np.maximum(1.0, hi / X))
+            bad = ~(np.abs(resid) <= tight * np.maximum(1.0, hi / X))
         if bad.any():
             i = int(np.argmax(bad))
             raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
-                              f"(residual {resid[i]:.3g} m)")
+                              f"(residual {abs(resid[i]):.3g} m)")
+
+    def _check_output(self, fields: dict, X: np.ndarray, nonfinite: int) -> None:
+        self._check_newton(fields["newton_residual"], X)
         if nonfinite == 0:
             return
         undefined_ok = fields["solvable"] == 0

@@ -39,6 +39,19 @@ def test_newton_residual_at_machine_precision_over_the_range(knee):
     assert np.abs(res.newton_residual).max() < 8 * np.finfo(float).eps
 
 
+def test_kinematics_and_evaluate_refuse_an_unconverged_inversion(knee, monkeypatch):
+    """Both entry points check the residual of X(q) (here with a zero tolerance, which the
+    ulp-sized residuals of some samples exceed)."""
+    lo, hi = knee.valid_range
+    X = np.linspace(lo, hi, 1001)
+    assert np.abs(knee.kinematics(X)["newton_residual"]).max() > 0
+    monkeypatch.setattr(kneestab.model, "NEWTON_TOLERANCE", 0.0)
+    with pytest.raises(kneestab.KernelError, match=r"X\(q\) inversion did not converge at X\["):
+        knee.kinematics(X)
+    with pytest.raises(kneestab.KernelError, match="did not converge"):
+        knee.evaluate(X, np.zeros_like(X), np.full_like(X, 700.0))
+
+
 def test_patella_force_ratio_matches_cadaver_bands(knee):
     """Fpt/Fq: 1.12 at 10 deg flexion, 0.6-0.7 at 70-75 deg (cadaver data 1.16 and 0.65)."""
     kin = knee.kinematics(X_at_flexion(knee, [10.0, 70.0, 75.0]))
