@@ -69,6 +69,38 @@ def _near_corner_states(model, variant):
     return np.array(picks)
 
 
+#: outputs computed from the minimal activations (Eq. 15-16), which solve Eq. 1 with Eq. 14
+_FROM_ACTIVATIONS = {"Ee", "Ef", "a1", "a2", "eig1_re", "eig1_im", "eig2_re", "eig2_im",
+                     "FG_model"}
+
+
+def _activation_condition(names, ref):
+    """Condition number of the minimal activations per sample: they divide by
+    c = gf S / ge - B (the Eq. 1 / Eq. 14 elimination), so rounding in S and B is amplified
+    by (|gf S / ge| + |B|) / |c|."""
+    get = dict(zip(names, ref)).__getitem__
+    ge, gf = get("Ge") * get("fme"), get("Gf") * get("fmf")
+    lead = gf * get("S") / ge
+    return 1 + (np.abs(lead) + np.abs(get("B"))) / np.abs(lead - get("B"))
+
+
+def _assert_agree(compiled, interpreted, ref, names, prescribed):
+    """Compiled = interpreter to 1e-13; both = the 30-digit reference to 1e-12, times the
+    activations' condition number for what follows from the minimal activations."""
+    cond = np.ones(ref.shape[1]) if prescribed else _activation_condition(names, ref)
+    for k, name in enumerate(names):
+        scale = max(1.0, np.nanmax(np.abs(ref[k])))
+        np.testing.assert_allclose(compiled[k], interpreted[k], rtol=1e-13, atol=1e-13 * scale,
+                                   err_msg=name)
+        factor = cond if name in _FROM_ACTIVATIONS else 1.0
+        err = np.abs(compiled[k] - ref[k])
+        bound = 1e-12 * factor * (np.abs(ref[k]) + scale)
+        both_nan = np.isnan(compiled[k]) & np.isnan(ref[k])
+        bad = ~(both_nan | (err <= bound))
+        assert not bad.any(), (f"{name}: sample {int(np.argmax(bad))} differs by "
+                               f"{err[bad].max():.3g} from the 30-digit reference")
+
+
 @pytest.mark.parametrize("variant", VARIANTS, ids=["_".join(v) for v in VARIANTS])
 @pytest.mark.parametrize("prescribed", [False, True])
 def test_three_backends_agree(variant, interpreter, rng, prescribed):
@@ -82,11 +114,7 @@ def test_three_backends_agree(variant, interpreter, rng, prescribed):
     c = _run(compiled, model, sample)
     i = _run(interpreter, model, sample)
     ref = _mp_reference(model, sample)
-    names = model._meta["sample"]["outputs"]
-    for k, name in enumerate(names):
-        scale = max(1.0, np.nanmax(np.abs(ref[k])))
-        np.testing.assert_allclose(c[k], i[k], rtol=1e-13, atol=1e-13 * scale, err_msg=name)
-        np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
+    _assert_agree(c, i, ref, model._meta["sample"]["outputs"], prescribed)
 
 
 def test_backends_agree_either_side_of_force_length_corners(model, variant, compiled, interpreter):
@@ -94,10 +122,7 @@ def test_backends_agree_either_side_of_force_length_corners(model, variant, comp
     assert X.size >= 4, "the default knee bend should cross some force-length corners"
     sample = _sample_matrix(X, np.zeros_like(X), np.full_like(X, 800.0))
     c, i, ref = _run(compiled, model, sample), _run(interpreter, model, sample), _mp_reference(model, sample)
-    for k, name in enumerate(model._meta["sample"]["outputs"]):
-        scale = max(1.0, np.nanmax(np.abs(ref[k])))
-        np.testing.assert_allclose(c[k], i[k], rtol=1e-13, atol=1e-13 * scale, err_msg=name)
-        np.testing.assert_allclose(c[k], ref[k], rtol=1e-9, atol=1e-11 * scale, err_msg=name)
+    _assert_agree(c, i, ref, model._meta["sample"]["outputs"], prescribed=False)
 
 
 @pytest.mark.parametrize("knee", kneestab.KNEES)
