@@ -416,7 +416,6 @@ def run_warm_start(repeats=5) -> dict:
     return best
 
 
-
 def run_full_build() -> dict:
     """``python -m kneestab build`` on an empty cache: every variant's kernels and dynamics."""
     with tempfile.TemporaryDirectory(prefix="kneestab-cache-") as cache:
@@ -453,6 +452,7 @@ def run_trials() -> dict:
     process, so that a corrupt file cannot crash the caller), and that child alone."""
     _, inner = _timed_script(TRIALS_SCRIPT, child_env())
     return inner
+
 
 # --- simulation ----------------------------------------------------------------------------
 
