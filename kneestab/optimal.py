@@ -119,6 +119,8 @@ _CLIP = 1e-5
 #: stop at its "acceptable" level (reported as Solved_To_Acceptable_Level): optimality error
 #: < 1e-3 for 3 iterations with constraint violation < 1e-6. Different starts then agree on J
 #: to ~1e-5 relative (tests/test_optimal.py).
+#: IPOPT statuses that only say its restoration phase got stuck where it was
+_LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 _FLOQUET_IPOPT = {"tol": 1e-6, "acceptable_tol": 1e-3, "acceptable_iter": 3,
                   "acceptable_constr_viol_tol": 1e-6, "hessian_approximation": "limited-memory",
                   "limited_memory_max_history": 25,
@@ -202,6 +204,9 @@ class OptimalActivations:
         ``model.evaluate`` with these activations prescribed (frozen-time a1, a2, stable).
     timings : dict
         Wall-clock seconds of ``build``, ``solve`` and ``verify``.
+    restarts : int
+        Floquet problem: how often IPOPT was restarted from its last iterate after declaring
+        the problem locally infeasible (see ``floquet_optimum``).
     """
     method: str
     model: Any
@@ -221,6 +226,7 @@ class OptimalActivations:
     verification_error: str | None = None
     max_deviation: float | None = None
     timings: dict = field(default_factory=dict)
+    restarts: int = 0
 
     @property
     def effort(self) -> float:
@@ -300,6 +306,7 @@ class OptimalActivations:
             "converged": self.converged,
             "status": self.status,
             "iterations": self.iterations,
+            "restarts": self.restarts,
             "effort": None if not self.converged else self.effort,
             "bound": self.bound,
             "frozen_stable_fraction": self.frozen_stable_fraction,
@@ -736,8 +743,8 @@ def _floquet_start(cyc, P, Fphi, bound, lo, hi):
 
 def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
                     knots: int = DEFAULT_KNOTS, start=None, progress=None, options=None,
-                    tolerance: float = ODE_TOLERANCE, verify: bool = True
-                    ) -> OptimalActivations:
+                    tolerance: float = ODE_TOLERANCE, verify: bool = True,
+                    restarts: int = 1) -> OptimalActivations:
     """Least-effort activations whose cycle has all Floquet multipliers |mu| <= ``bound``.
 
     Decision variables: ``Ef`` at ``knots`` equally spaced knots in [0, 1] (periodic linear
@@ -769,6 +776,12 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         CVODES abstol = reltol for Phi.
     verify : bool
         Recompute the multipliers with ``cycle_floquet`` and simulate one cycle.
+    restarts : int
+        How often to restart IPOPT from its last iterate when it declares the problem
+        infeasible (``Infeasible_Problem_Detected``, ``Restoration_Failed``). That verdict is
+        local (the restoration phase got stuck) and the NLP is close to degenerate where
+        the bound on |mu| is active: with the default bend (400 samples), hinge-mono's first
+        solve stops as infeasible at J = 0.1282 s, the restart converges to 0.1265 s.
 
     Raises ``InputError`` on bad input, ``InfeasibleError`` if Eq. 1 needs Ee outside [0, 1]
     at some sample whatever Ef in [0, 1] is. A non-converged (or infeasible) solve returns
@@ -816,17 +829,24 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     ubg = np.r_[np.ones(n), r * r, r * r, r, r, CLOSURE, CLOSURE]
     nlp = {"x": ca.vertcat(w, s), "f": cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef)), "g": g}
     reach = 0.9 * ORBIT_OFFSET * cyc.excursion
+    lbx, ubx = np.r_[np.zeros(K), cyc.x0 - reach], np.r_[np.ones(K), cyc.x0 + reach]
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
+        raise InputError(f"restarts must be a non-negative integer, got {restarts!r}")
     build = time.perf_counter() - t_build
-    try:
-        x, f, stats, seconds = _solve(nlp, np.r_[w0, cyc.x0], np.r_[np.zeros(K), cyc.x0 - reach],
-                                      np.r_[np.ones(K), cyc.x0 + reach], lbg, ubg, ipopt,
-                                      progress)
-    except RuntimeError as exc:
-        if isinstance(exc, KneestabError):
-            raise
-        raise OptimisationError(f"the Floquet NLP failed to evaluate: "
-                                f"{str(exc).splitlines()[-1]}") from None
-    converged, status, iterations = _status(stats)
+    x, seconds, iterations = np.r_[w0, cyc.x0], 0.0, 0
+    for attempt in range(int(restarts) + 1):
+        try:
+            x, f, stats, took = _solve(nlp, np.clip(x, lbx, ubx), lbx, ubx, lbg, ubg, ipopt,
+                                       progress)
+        except RuntimeError as exc:
+            if isinstance(exc, KneestabError):
+                raise
+            raise OptimisationError(f"the Floquet NLP failed to evaluate: "
+                                    f"{str(exc).splitlines()[-1]}") from None
+        converged, status, its = _status(stats)
+        seconds, iterations = seconds + took, iterations + its
+        if status not in _LOCALLY_INFEASIBLE:
+            break
     x, orbit = x[:K], x[K:]
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = _clipped("Ef", P @ wk, converged)
@@ -846,7 +866,8 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         "floquet", model, cyc.t, Ee, Ef, converged, status, iterations, f, _frozen(cyc, Ee, Ef),
         bound=bound, knot_times=cyc.t[0] + cyc.period * np.arange(K) / K, knot_values=wk,
         nlp_multipliers=mu, floquet=flo, verification_error=err, max_deviation=dev,
-        timings={"build": build, "solve": seconds, "verify": time.perf_counter() - t_verify})
+        timings={"build": build, "solve": seconds, "verify": time.perf_counter() - t_verify},
+        restarts=attempt)
 
 
 # --- comparison ------------------------------------------------------------------------------

@@ -272,6 +272,20 @@ def test_floquet_needs_less_effort_than_frozen_time_where_both_exist(model, smal
     assert again.effort == pytest.approx(flo.effort, rel=1e-4)
 
 
+def test_floquet_restart_after_local_infeasibility():
+    """Hinge-mono on the default bend at 400 samples: IPOPT's first solve stops with
+    Infeasible_Problem_Detected (its restoration phase stuck near the active bound); one
+    restart from that iterate converges, and the independent check agrees."""
+    hinge = kneestab.Model("hinge", "mono")
+    t, X, V, FG = kneestab.knee_bend(400)
+    sol = floquet_optimum(hinge, t, X, V, FG)
+    assert sol.restarts == 1 and sol.summary()["restarts"] == 1
+    sol.require_converged()
+    assert sol.spectral_radius <= optimal.DEFAULT_BOUND * (1 + optimal.VERIFY_TOLERANCE)
+    assert sol.max_deviation < 1e-3
+    assert 0.1 < sol.effort < 0.15  # measured 0.1265 s
+
+
 def test_floquet_non_convergence(model, small_bend):
     sol = floquet_optimum(model, *small_bend, knots=6, start=0.05, options={"max_iter": 1})
     assert not sol.converged and sol.status == "Maximum_Iterations_Exceeded"
@@ -326,6 +340,9 @@ def test_non_periodic_data(model):
     ({"options": [("max_iter", 1)]}, "options must be a mapping"),
     ({"progress": "yes"}, "progress must be None, True or callable"),
     ({"tolerance": 0.0}, "tolerance must be finite and > 0"),
+    ({"restarts": -1}, "restarts must be a non-negative integer"),
+    ({"restarts": 1.5}, "restarts must be a non-negative integer"),
+    ({"restarts": True}, "restarts must be a non-negative integer"),
 ])
 def test_bad_floquet_arguments(model, small_bend, kwargs, match):
     with pytest.raises(InputError, match=match):
