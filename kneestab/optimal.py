@@ -113,14 +113,15 @@ CLOSURE = 1e-7
 _START_CONSTANTS = 9
 #: activations outside [0, 1] by less than this (IPOPT's bound relaxation) are clipped
 _CLIP = 1e-5
+#: IPOPT statuses that only say its restoration phase got stuck where it was: the Floquet
+#: problem restarts from there (``restarts``)
+_LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 #: IPOPT defaults of the Floquet problem: limited-memory Hessian (an exact one would need
 #: second-order adjoints of CVODES). Near the optimum the quasi-Newton iteration stalls with a
 #: dual infeasibility of 1e-4..1e-3 while J no longer changes in its 6th digit, so IPOPT may
 #: stop at its "acceptable" level (reported as Solved_To_Acceptable_Level): optimality error
 #: < 1e-3 for 3 iterations with constraint violation < 1e-6. Different starts then agree on J
 #: to ~1e-5 relative (tests/test_optimal.py).
-#: IPOPT statuses that only say its restoration phase got stuck where it was
-_LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 _FLOQUET_IPOPT = {"tol": 1e-6, "acceptable_tol": 1e-3, "acceptable_iter": 3,
                   "acceptable_constr_viol_tol": 1e-6, "hessian_approximation": "limited-memory",
                   "limited_memory_max_history": 25,
@@ -800,6 +801,8 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         raise InputError(f"knots must be an integer in [3, {n}] (the number of samples), "
                          f"got {knots!r}")
     K = int(knots)
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
+        raise InputError(f"restarts must be a non-negative integer, got {restarts!r}")
     # 0 <= Ee = p + q Ef <= 1 and 0 <= Ef <= 1 per sample (q > 0)
     lo = np.maximum(0.0, -cyc.p / cyc.q)
     hi = np.minimum(1.0, (1.0 - cyc.p) / cyc.q)
@@ -830,8 +833,6 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     nlp = {"x": ca.vertcat(w, s), "f": cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef)), "g": g}
     reach = 0.9 * ORBIT_OFFSET * cyc.excursion
     lbx, ubx = np.r_[np.zeros(K), cyc.x0 - reach], np.r_[np.ones(K), cyc.x0 + reach]
-    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
-        raise InputError(f"restarts must be a non-negative integer, got {restarts!r}")
     build = time.perf_counter() - t_build
     x, seconds, iterations = np.r_[w0, cyc.x0], 0.0, 0
     for attempt in range(int(restarts) + 1):
