@@ -1357,6 +1357,46 @@ def _uniform_rate(name: str, t: np.ndarray) -> float:
     return 1.0 / step
 
 
+def _c3d_frames(name: str, t: np.ndarray, point_rate: float | None):
+    """(point_rate, ratio, first_frame, n_frames) for writing uniformly sampled ``t`` as C3D:
+    ``ratio`` analog samples per point frame (a whole number; point_rate None: 1) and
+    t[0] a whole frame; frames floor((n - 1) / ratio) + 1."""
+    analog_rate = _uniform_rate(name, t)
+    point_rate = analog_rate if point_rate is None else float(point_rate)
+    ratio_f = analog_rate / point_rate
+    ratio = int(round(ratio_f))
+    if ratio < 1 or abs(ratio_f - ratio) > 1e-6 * ratio_f:
+        raise InputError(f"trial {name!r}: its rate {analog_rate:g} Hz must be a whole multiple "
+                         f"of point_rate={point_rate:g} Hz")
+    first = t[0] * point_rate
+    first_frame = int(round(first))
+    if abs(first - first_frame) > 1e-6 or first_frame < 0:
+        raise InputError(f"trial {name!r}: t[0] = {t[0]:g} s is not a whole frame at "
+                         f"{point_rate:g} Hz (>= 0); shift the time base")
+    return point_rate, ratio, first_frame, (t.size - 1) // ratio + 1
+
+
+def _padded(a: np.ndarray, n_analog: int) -> np.ndarray:
+    """``a`` cut or extended to n_analog samples: the last frame's missing analog subframes
+    repeat the last sample."""
+    out = np.empty(n_analog)
+    m = min(a.size, n_analog)
+    out[:m] = a[:m]
+    out[m:] = a[m - 1]
+    return out
+
+
+def _force_platform(P, corners: np.ndarray) -> None:
+    """One type-2 platform on analog channels 1-6, with ``corners`` (3 x 4, mm)."""
+    fp = P["FORCE_PLATFORM"]
+    fp["USED"]["value"] = np.array([1])
+    fp["TYPE"]["value"] = np.array([2])
+    fp["CORNERS"]["value"] = corners.reshape(3, 4, 1)
+    fp["ORIGIN"]["value"] = np.array([[0.0], [0.0], [-40.0]])
+    fp["CHANNEL"]["value"] = np.arange(1, 7).reshape(6, 1)
+    fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, 1))
+
+
 def write_knee_bend_c3d(trial: KneeBendTrial, path, *, point_rate: float = 200.0,
                         hip: str = "HIP", ankle: str = "ANKLE", force: str = "platform",
                         emg_prefix: str = "EMG_",
@@ -1382,24 +1422,11 @@ def write_knee_bend_c3d(trial: KneeBendTrial, path, *, point_rate: float = 200.0
     t = arrays["time"]
     if not (math.isfinite(trial.mass) and trial.mass > 0):
         raise InputError(f"trial {name!r}: mass must be > 0 kg, got {trial.mass}")
-    analog_rate = _uniform_rate(name, t)
-    ratio_f = analog_rate / float(point_rate)
-    ratio = int(round(ratio_f))
-    if ratio < 1 or abs(ratio_f - ratio) > 1e-6 * ratio_f:
-        raise InputError(f"trial {name!r}: its rate {analog_rate:g} Hz must be a whole multiple "
-                         f"of point_rate={point_rate:g} Hz")
-    first = t[0] * point_rate
-    first_frame = int(round(first))
-    if abs(first - first_frame) > 1e-6 or first_frame < 0:
-        raise InputError(f"trial {name!r}: t[0] = {t[0]:g} s is not a whole frame at "
-                         f"{point_rate:g} Hz (>= 0); shift the time base")
-    n = t.size
-    n_frames = (n - 1) // ratio + 1
-    idx = np.arange(n_frames) * ratio
-    X = arrays["X"][idx]
+    point_rate, ratio, first_frame, n_frames = _c3d_frames(name, t, point_rate)
+    X = arrays["X"][np.arange(n_frames) * ratio]
     c = ezc3d.c3d()
     P = c["parameters"]
-    P["POINT"]["RATE"]["value"] = np.array([float(point_rate)])
+    P["POINT"]["RATE"]["value"] = np.array([point_rate])
     P["POINT"]["LABELS"]["value"] = [hip, ankle]
     P["POINT"]["UNITS"]["value"] = ["mm"]
     ank = np.asarray(ankle_position, dtype=float) * 1000.0
@@ -1410,45 +1437,30 @@ def write_knee_bend_c3d(trial: KneeBendTrial, path, *, point_rate: float = 200.0
     pts[2, 0, :] = ank[2] + X * 1000.0
     c["data"]["points"] = pts
     n_analog = n_frames * ratio
-
-    def padded(a):
-        out = np.empty(n_analog)
-        m = min(n, n_analog)
-        out[:m] = a[:m]
-        out[m:] = a[m - 1]
-        return out
-
     a_labels, a_units, rows = [], [], []
     if force == "platform":
         for comp, unit in (("Fx1", "N"), ("Fy1", "N"), ("Fz1", "N"), ("Mx1", "Nmm"),
                            ("My1", "Nmm"), ("Mz1", "Nmm")):
             a_labels.append(comp)
             a_units.append(unit)
-            rows.append(-padded(arrays["FG"]) if comp == "Fz1" else np.zeros(n_analog))
+            rows.append(-_padded(arrays["FG"], n_analog) if comp == "Fz1"
+                        else np.zeros(n_analog))
     else:
         a_labels.append(str(force))
         a_units.append("N")
-        rows.append(padded(arrays["FG"]))
+        rows.append(_padded(arrays["FG"], n_analog))
     for muscle in trial.emg:
         a_labels.append(f"{emg_prefix}{muscle}")
         a_units.append("V")
-        rows.append(padded(arrays[f"emg {muscle}"]))
+        rows.append(_padded(arrays[f"emg {muscle}"], n_analog))
     if len(set(a_labels)) != len(a_labels):
         raise InputError(f"trial {name!r}: analog labels must differ: {a_labels}")
-    P["ANALOG"]["RATE"]["value"] = np.array([float(point_rate * ratio)])
+    P["ANALOG"]["RATE"]["value"] = np.array([point_rate * ratio])
     P["ANALOG"]["LABELS"]["value"] = a_labels
     P["ANALOG"]["UNITS"]["value"] = a_units
     c["data"]["analogs"] = np.asarray(rows, dtype=float)[None, :, :]
-    if force == "platform":
-        fp = P["FORCE_PLATFORM"]
-        fp["USED"]["value"] = np.array([1])
-        fp["TYPE"]["value"] = np.array([2])
-        # corners so that ezc3d's plate frame equals the lab frame (z up)
-        fp["CORNERS"]["value"] = np.array([[600.0, 400, 0], [0, 400, 0], [0, 0, 0],
-                                           [600, 0, 0]]).T.reshape(3, 4, 1)
-        fp["ORIGIN"]["value"] = np.array([[0.0], [0.0], [-40.0]])
-        fp["CHANNEL"]["value"] = np.arange(1, 7).reshape(6, 1)
-        fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, 1))
+    if force == "platform":  # corners so that ezc3d's plate frame is the lab frame (z up)
+        _force_platform(P, np.array([[600.0, 400, 0], [0, 400, 0], [0, 0, 0], [600, 0, 0]]).T)
     c["header"]["points"]["first_frame"] = first_frame
     c.add_parameter("SUBJECT", "MASS", [float(trial.mass)])
     meta = {"name": name, **{k: v for k, v in trial.metadata.items() if k not in ("name", "mass")}}
@@ -1512,22 +1524,9 @@ def write_leg_press_c3d(trial: LegPressTrial, path, *, point_rate: float | None 
     if not (math.isfinite(incl) and abs(incl) <= math.pi / 2 + 1e-12):
         raise InputError(f"trial {name!r}: inclination must lie in [-pi/2, pi/2] rad, got "
                          f"{trial.inclination}")
-    analog_rate = _uniform_rate(name, t)
-    point_rate = analog_rate if point_rate is None else float(point_rate)
-    ratio_f = analog_rate / point_rate
-    ratio = int(round(ratio_f))
-    if ratio < 1 or abs(ratio_f - ratio) > 1e-6 * ratio_f:
-        raise InputError(f"trial {name!r}: its rate {analog_rate:g} Hz must be a whole multiple "
-                         f"of point_rate={point_rate:g} Hz")
-    first = t[0] * point_rate
-    first_frame = int(round(first))
-    if abs(first - first_frame) > 1e-6 or first_frame < 0:
-        raise InputError(f"trial {name!r}: t[0] = {t[0]:g} s is not a whole frame at "
-                         f"{point_rate:g} Hz (>= 0); shift the time base")
+    point_rate, ratio, first_frame, n_frames = _c3d_frames(name, t, point_rate)
     if str(hip) == str(ankle):
         raise InputError(f"trial {name!r}: hip and ankle labels must differ")
-    n = t.size
-    n_frames = (n - 1) // ratio + 1
     X = arrays["leg_extension"][np.arange(n_frames) * ratio]
     u = np.array([math.cos(incl), 0.0, math.sin(incl)])
     hip_mm = np.asarray(hip_position, dtype=float).reshape(3) * 1000.0
@@ -1542,10 +1541,7 @@ def write_leg_press_c3d(trial: LegPressTrial, path, *, point_rate: float | None 
     pts[:3, 1, :] = hip_mm[:, None] + u[:, None] * (X * 1000.0)
     c["data"]["points"] = pts
     n_analog = n_frames * ratio
-    F = np.empty(n_analog)
-    m = min(n, n_analog)
-    F[:m] = arrays["force"][:m]
-    F[m:] = arrays["force"][m - 1]
+    F = _padded(arrays["force"], n_analog)
     if force == "platform":
         a_labels = ["Fx1", "Fy1", "Fz1", "Mx1", "My1", "Mz1"]
         a_units = ["N", "N", "N", "Nmm", "Nmm", "Nmm"]
@@ -1564,13 +1560,7 @@ def write_leg_press_c3d(trial: LegPressTrial, path, *, point_rate: float | None 
         w, h = 150.0, 200.0                                   # half sizes, mm
         corners = np.array([centre + w * ax + h * ay, centre - w * ax + h * ay,
                             centre - w * ax - h * ay, centre + w * ax - h * ay]).T
-        fp = P["FORCE_PLATFORM"]
-        fp["USED"]["value"] = np.array([1])
-        fp["TYPE"]["value"] = np.array([2])
-        fp["CORNERS"]["value"] = corners.reshape(3, 4, 1)
-        fp["ORIGIN"]["value"] = np.array([[0.0], [0.0], [-40.0]])
-        fp["CHANNEL"]["value"] = np.arange(1, 7).reshape(6, 1)
-        fp["CAL_MATRIX"]["value"] = np.zeros((6, 6, 1))
+        _force_platform(P, corners)
     c["header"]["points"]["first_frame"] = first_frame
     c.add_parameter(LEG_PRESS_GROUP, "LOAD_MASS", [load_mass])
     # 12 significant digits: 30 degrees is written 30.0, not 29.999999999999996
