@@ -988,6 +988,19 @@ def _c3d_analogs(data: _C3DData, n_frames: int) -> _Analogs:
     return _Analogs(a_labels, a_units, n_analog, analog_rate, ratio, listing)
 
 
+def _auto_force(path, params, an: _Analogs, candidates, what: str) -> str:
+    """force="auto": "platform" if the file has one, else the first analog channel with one
+    of the ``candidates`` labels."""
+    if _plates_used(params) > 0:
+        return "platform"
+    hits = [lab for lab in candidates if _match_label(an.labels, lab)]
+    if not hits:
+        raise TrialError(f"has no force platform and no analog channel labelled "
+                         f"{', '.join(candidates)}; give {what} as force=<analog label>; "
+                         f"analog labels: {an.listing}", file=path)
+    return hits[0]
+
+
 def _c3d_platform(data: _C3DData, an: _Analogs, platform, what: str) -> np.ndarray:
     """Force (N, lab frame, 3 x analog samples) of force platform ``platform`` (1-based)."""
     path = data.path
@@ -1087,16 +1100,7 @@ def _knee_bend_from_c3d(data: _C3DData, *, hip=None, ankle=None, force="auto", p
                "analog_rate": an.rate, "plane": f"{horizontal}{vertical}"}
 
     if force == "auto":
-        if _plates_used(params) > 0:
-            force = "platform"
-        else:
-            hits = [lab for lab in FORCE_LABELS if _match_label(a_labels, lab)]
-            if not hits:
-                raise TrialError("has no force platform and no analog channel labelled "
-                                 f"{', '.join(FORCE_LABELS)}; give the vertical force as "
-                                 f"force=<analog label>; analog labels: {an.listing}",
-                                 file=path)
-            force = hits[0]
+        force = _auto_force(path, params, an, FORCE_LABELS, "the vertical force")
     if force == "platform":
         F_raw = _c3d_platform(data, an, platform, "vertical force")[v_axis]
         force_label = f"platform {platform}"
@@ -1305,16 +1309,7 @@ def _leg_press_from_c3d(data: _C3DData, *, hip=None, ankle=None, force="auto", p
     details = {"hip": labels[pt.i_hip], "ankle": labels[pt.i_ank], "point_rate": pt.rate,
                "analog_rate": an.rate, "x": "3-D hip-ankle distance"}
     if force == "auto":
-        if _plates_used(params) > 0:
-            force = "platform"
-        else:
-            hits = [lab for lab in LEG_PRESS_FORCE_LABELS if _match_label(an.labels, lab)]
-            if not hits:
-                raise TrialError("has no force platform and no analog channel labelled "
-                                 f"{', '.join(LEG_PRESS_FORCE_LABELS)}; give the force as "
-                                 f"force=<analog label>; analog labels: {an.listing}",
-                                 file=path)
-            force = hits[0]
+        force = _auto_force(path, params, an, LEG_PRESS_FORCE_LABELS, "the force")
     if force == "platform":
         F_lab = _c3d_platform(data, an, platform, "force at the feet")
         force_label = f"platform {platform}"
