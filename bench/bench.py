@@ -12,7 +12,7 @@ activations), N = 10³, 10⁵, 10⁶ samples:
   (f) the hand-written plain scalar C loop (bench/plain_c.c, one core)
 
 The MCR/hinge time ratio at 10⁶ is checked against the issue's target (MCR within 3x).
-A parameter sweep (``kneestab.sweeps.force_length_sweep``, a 100 x 100 grid of the limb
+A parameter sweep (``kneestab.studies.sweeps.force_length_sweep``, a 100 x 100 grid of the limb
 widths of both muscles = 10⁴ parameter sets x 200 samples) is timed for hinge-mono and
 mcr-bi: each set is one ``Model.with_params`` + one ``Model.evaluate``.
 
@@ -45,8 +45,8 @@ sys.path.insert(0, str(BENCH))
 sys.path.insert(1, str(REPO))  # derivations/ (the lambdify contender)
 
 import kneestab  # noqa: E402
-from kneestab import backend as ks_backend  # noqa: E402
-from kneestab.io import atomic_write_text  # noqa: E402
+from kneestab import kernels as ks_backend  # noqa: E402
+from kneestab._files import atomic_write_text  # noqa: E402
 
 import handwritten_numpy as hn  # noqa: E402
 import plain_c  # noqa: E402
@@ -215,8 +215,8 @@ def kernel_only(model, threads):
     (diagnostic; uses private attributes, skipped if they change). ``threads`` None: as
     ``Model.evaluate`` chooses."""
     try:
-        meta = model._meta["sample"]
-        fixed = [model._vector, model._derived]
+        meta = model.metadata["sample"]
+        fixed = [model.parameter_vector, model.derived_values]
         run = ks_backend.backend_for(model.variant).run
 
         def call(X, V, FG, zeros):
@@ -259,7 +259,7 @@ def run_sweeps() -> dict:
     """10⁴ parameter sets x 200 samples per variant: a SWEEP_GRID x SWEEP_GRID grid of the
     ascending/descending limb widths of both muscles (factors 0.5..1.8, every set possible).
     Best of SWEEP_REPEATS; plus the time of ``with_params`` alone on the same sets."""
-    from kneestab import sweeps
+    from kneestab.studies import sweeps
     _, X, V, FG = kneestab.knee_bend(samples=SWEEP_SAMPLES)
     factors = np.linspace(0.5, 1.8, SWEEP_GRID)
     out = {}
@@ -312,7 +312,7 @@ n = int(sys.argv[1])
 model = kneestab.Model()
 _, X, V, FG = kneestab.knee_bend(samples=n)
 model.evaluate(X[:1000], V[:1000], FG[:1000])  # load the library, warm up
-out = {"threads": kneestab.backend.threads_for(n), "n_out": model._meta["sample"]["n_out"]}
+out = {"threads": kneestab.kernels.threads_for(n), "n_out": model.metadata["sample"]["n_out"]}
 gc.collect()
 rss0 = status("VmRSS:")
 reset_peak()
@@ -432,8 +432,9 @@ def run_full_build() -> dict:
 TRIALS_SCRIPT = r"""
 import json, time
 from pathlib import Path
-from kneestab import trials
-data = Path(trials.__file__).parent / "demo_data"
+from kneestab import demo
+from kneestab.data import trials
+data = Path(demo.data_dir())
 out = {}
 for name, call in (("csv", lambda: trials.read_trial(data / "bends.csv")),
                    ("c3d", lambda: trials.read_trial(data / "bends.c3d")),
@@ -460,7 +461,7 @@ SIMULATION_SCRIPT = r"""
 import json, time
 import numpy as np
 import kneestab
-from kneestab.simulate import cycle_floquet, simulate
+from kneestab.dynamics.simulate import cycle_floquet, simulate
 out = {}
 for knee, flexor in (("hinge", "mono"), ("mcr", "bi")):
     m = kneestab.Model(knee, flexor)
@@ -637,7 +638,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         f"{memory['numpy_traced_peak'] / memory['output_bytes']:.2f} | |",
         "", f"## Parameter sweep: {SWEEP_GRID ** 2:,} parameter sets x {SWEEP_SAMPLES} "
         "samples", "",
-        "`kneestab.sweeps.force_length_sweep(model, X, V, FG, np.linspace(0.5, 1.8, "
+        "`kneestab.studies.sweeps.force_length_sweep(model, X, V, FG, np.linspace(0.5, 1.8, "
         f"{SWEEP_GRID}), muscle=\"both\")`: a {SWEEP_GRID} x {SWEEP_GRID} grid of the ascending "
         "and descending limb widths of both muscles on the default knee bend; per set one "
         "`Model.with_params` (the `prepare` kernel and parameter checks) and one "

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab import backend
+from kneestab import kernels as backend
 
 
 @pytest.fixture(scope="session")

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab import synthetic
-from kneestab.analyze import analyze, markdown, write_report
-from kneestab.processing import mvc_amplitude
-from kneestab.trials import write_csv, write_emg_csv
+from kneestab.demo import synthetic
+from kneestab.report.analysis import markdown, write_report
+from kneestab.studies.analysis import analyze
+from kneestab.data.processing import mvc_amplitude
+from kneestab.data.trials import write_csv, write_emg_csv
 
 
 @pytest.fixture(scope="module")

@@ -75,6 +75,6 @@ def test_readme_parameter_table_is_current():
     """The README's table is `python -m kneestab params`: defaults, units, sources documented."""
     from pathlib import Path
 
-    from kneestab.cli import parameter_table
+    from kneestab.report import parameter_table
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert parameter_table() in readme

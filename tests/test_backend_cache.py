@@ -112,9 +112,10 @@ def test_library_with_a_wrong_abi_is_rebuilt(tmp_path):
 
 @pytest.mark.slow
 def test_stale_casadi_version_builds_a_new_library(tmp_path, monkeypatch):
-    from kneestab import backend
+    from kneestab import kernels
+    from kneestab.kernels import cache as backend
     monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
-    art = backend.artefacts()
+    art = kernels.artefacts()
     a = backend.build_library(art, "hinge_mono")
     monkeypatch.setattr(backend, "_casadi_version", lambda: "0.0.0-stale")
     b = backend.build_library(art, "hinge_mono")
@@ -145,9 +146,10 @@ def test_unwritable_cache_or_home_uses_a_temporary_cache(tmp_path, where):
 
 @pytest.mark.slow
 def test_cache_key_covers_compiler_flags(tmp_path, monkeypatch):
-    from kneestab import backend
+    from kneestab import kernels
+    from kneestab.kernels import cache as backend
     monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
-    art = backend.artefacts()
+    art = kernels.artefacts()
     a = backend.build_library(art, "hinge_mono")
     monkeypatch.setattr(backend, "CFLAGS", backend.CFLAGS + ["-DKNEESTAB_TEST_FLAG"])
     b = backend.build_library(art, "hinge_mono")

@@ -7,7 +7,7 @@ import pytest
 
 import kneestab
 from derivations.evaluate import program_function
-from kneestab import backend as ks_backend
+from kneestab import kernels as ks_backend
 from tests.conftest import random_states
 
 VARIANTS = [(k, f) for k in kneestab.KNEES for f in kneestab.FLEXORS]
@@ -21,9 +21,9 @@ def _sample_matrix(X, V, FG, Ee=None, Ef=None):
 
 
 def _run(backend, model, sample):
-    meta = model._meta["sample"]
+    meta = model.metadata["sample"]
     return backend.run(meta["function"], list(sample), sample.shape[1],
-                       [model._vector, model._derived], meta["n_out"], 1)[0]
+                       [model.parameter_vector, model.derived_values], meta["n_out"], 1)[0]
 
 
 def _mp_reference(model, sample):
@@ -32,8 +32,8 @@ def _mp_reference(model, sample):
     key = (model.knee, model.flexor)
     prep = program_function(key, "prepare")
     samp = program_function(key, "sample")
-    p = [mpmath.mpf(v) for v in model._vector]
-    d = prep(params=p)[:len(model._meta["prepare"]["derived"])]
+    p = [mpmath.mpf(v) for v in model.parameter_vector]
+    d = prep(params=p)[:len(model.metadata["prepare"]["derived"])]
     cols = []
     for col in sample.T:
         out = samp(sample=[mpmath.mpf(float(x)) for x in col], params=p, derived=d)
@@ -114,7 +114,7 @@ def test_three_backends_agree(variant, interpreter, rng, prescribed):
     c = _run(compiled, model, sample)
     i = _run(interpreter, model, sample)
     ref = _mp_reference(model, sample)
-    _assert_agree(c, i, ref, model._meta["sample"]["outputs"], prescribed)
+    _assert_agree(c, i, ref, model.metadata["sample"]["outputs"], prescribed)
 
 
 def test_backends_agree_either_side_of_force_length_corners(model, variant, compiled, interpreter):
@@ -122,7 +122,7 @@ def test_backends_agree_either_side_of_force_length_corners(model, variant, comp
     assert X.size >= 4, "the default knee bend should cross some force-length corners"
     sample = _sample_matrix(X, np.zeros_like(X), np.full_like(X, 800.0))
     c, i, ref = _run(compiled, model, sample), _run(interpreter, model, sample), _mp_reference(model, sample)
-    _assert_agree(c, i, ref, model._meta["sample"]["outputs"], prescribed=False)
+    _assert_agree(c, i, ref, model.metadata["sample"]["outputs"], prescribed=False)
 
 
 @pytest.mark.parametrize("knee", kneestab.KNEES)
@@ -139,7 +139,7 @@ def test_long_segments_agree_with_sympy(knee, changes):
     assert np.all(np.abs(res.newton_residual) <= 1e-12 * hi)
     sample = _sample_matrix(X, V, FG)
     c, ref = _run(ks_backend.backend_for(model.variant), model, sample), _mp_reference(model, sample)
-    for k, name in enumerate(model._meta["sample"]["outputs"]):
+    for k, name in enumerate(model.metadata["sample"]["outputs"]):
         if name != "newton_residual":
             scale = np.nanmax(np.abs(ref[k]))
             np.testing.assert_allclose(c[k], ref[k], rtol=1e-8, atol=1e-9 * scale, err_msg=name)
@@ -149,13 +149,13 @@ def test_long_segments_agree_with_sympy(knee, changes):
 def test_prepare_agrees_with_sympy(variant, interpreter):
     model = kneestab.Model(*variant)
     compiled = ks_backend.backend_for(model.variant)
-    meta = model._meta["prepare"]
-    col = list(model._vector[:, None])
+    meta = model.metadata["prepare"]
+    col = list(model.parameter_vector[:, None])
     c = compiled.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
     i = interpreter.run(meta["function"], col, 1, [], meta["n_out"], 1)[0][:, 0]
     mpmath.mp.dps = 30
     ref = np.array([float(x) for x in program_function(variant, "prepare")(
-        params=[mpmath.mpf(v) for v in model._vector])])
+        params=[mpmath.mpf(v) for v in model.parameter_vector])])
     np.testing.assert_allclose(c, i, rtol=1e-13, atol=1e-300)
     np.testing.assert_allclose(c, ref, rtol=1e-11, atol=1e-13)
 
@@ -163,10 +163,10 @@ def test_prepare_agrees_with_sympy(variant, interpreter):
 def test_threads_give_identical_results(model, compiled, rng):
     X, V, FG = random_states(model, rng, 50_001)
     sample = _sample_matrix(X, V, FG)
-    meta = model._meta["sample"]
-    one = compiled.run(meta["function"], list(sample), X.size, [model._vector, model._derived],
+    meta = model.metadata["sample"]
+    one = compiled.run(meta["function"], list(sample), X.size, [model.parameter_vector, model.derived_values],
                        meta["n_out"], 1)
-    two = compiled.run(meta["function"], list(sample), X.size, [model._vector, model._derived],
+    two = compiled.run(meta["function"], list(sample), X.size, [model.parameter_vector, model.derived_values],
                        meta["n_out"], 2)
     np.testing.assert_array_equal(one[0], two[0])
     assert one[1] == two[1] == 0
@@ -175,8 +175,8 @@ def test_threads_give_identical_results(model, compiled, rng):
 def test_broadcast_inputs_equal_full_arrays(model, compiled, rng):
     """A length-1 field (stride 0) is the same as an array of that value."""
     X, V, FG = random_states(model, rng, 1000)
-    meta = model._meta["sample"]
-    fixed = [model._vector, model._derived]
+    meta = model.metadata["sample"]
+    fixed = [model.parameter_vector, model.derived_values]
     full = [X, V, FG, np.full(1000, 0.3), np.full(1000, 0.1), np.ones(1000)]
     brd = [X, V, FG, np.array([0.3]), np.array([0.1]), np.array([1.0])]
     a = compiled.run(meta["function"], full, 1000, fixed, meta["n_out"], 1)[0]
@@ -186,12 +186,12 @@ def test_broadcast_inputs_equal_full_arrays(model, compiled, rng):
 
 def test_nan_outputs_are_counted(model, compiled):
     """The batch loop counts non-finite outputs (unsolvable samples: no extensor force)."""
-    meta = model._meta["sample"]
+    meta = model.metadata["sample"]
     lo, hi = model.valid_range
     X = np.array([0.7, 0.8])
     # beyond the extensor's vmax the Hill force is negative: no activation reproduces FG
     fields = [X, np.array([20.0, 0.1]), np.array([700.0]), np.zeros(1), np.zeros(1), np.zeros(1)]
-    out, nans = compiled.run(meta["function"], fields, 2, [model._vector, model._derived],
+    out, nans = compiled.run(meta["function"], fields, 2, [model.parameter_vector, model.derived_values],
                              meta["n_out"], 1)
     solvable = out[meta["outputs"].index("solvable")]
     assert solvable.tolist() == [0.0, 1.0]

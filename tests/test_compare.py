@@ -10,8 +10,9 @@ import pytest
 
 import kneestab
 from kneestab import InputError, ParameterError
-from kneestab.compare import PAPER_VARIANTS, compare, markdown, write_report
-from kneestab.region import activation_region
+from kneestab.report.compare import markdown, write_report
+from kneestab.studies.compare import PAPER_VARIANTS, compare
+from kneestab.core.region import activation_region
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab import backend
+from kneestab import kernels as backend
 
 VARIANTS = [(k, f) for k in kneestab.KNEES for f in kneestab.FLEXORS]
 
@@ -29,13 +29,13 @@ def _points(model, n=25, seed=0):
 def test_compiled_dynamics_equal_the_sample_kernel_and_the_casadi_form(knee, flexor):
     m = kneestab.Model(knee, flexor)
     compiled = backend.dynamics_for(m.variant)
-    name = m._meta["dynamics"]["function"]
+    name = m.metadata["dynamics"]["function"]
     interpreted = ca.Function.deserialize(backend.artefacts().bytes(f"{name}.casadi").decode())
     X, V, Ee, Ef, F = _points(m)
     res = m.evaluate(X, V, np.zeros_like(X), Ee=Ee, Ef=Ef)
     expected = (res.FG_model + F) / m.params["m"] - m.params["g"]          # Eq. 10
     for f in (compiled, interpreted):
-        out = np.array([f(np.r_[x, v], np.r_[a, b, c], m._vector, m._derived).full().ravel()
+        out = np.array([f(np.r_[x, v], np.r_[a, b, c], m.parameter_vector, m.derived_values).full().ravel()
                         for x, v, a, b, c in zip(X, V, Ee, Ef, F)])
         np.testing.assert_array_equal(out[:, 0], V)
         np.testing.assert_allclose(out[:, 1], expected, rtol=1e-12, atol=1e-9)
@@ -47,24 +47,24 @@ def test_compiled_jacobian_matches_central_differences(knee, flexor):
     and against the interpreted form's own automatic differentiation."""
     m = kneestab.Model(knee, flexor)
     f = backend.dynamics_for(m.variant)
-    name = m._meta["dynamics"]["function"]
+    name = m.metadata["dynamics"]["function"]
     g = ca.Function.deserialize(backend.artefacts().bytes(f"{name}.casadi").decode())
     x = ca.MX.sym("x", 2)
-    jac_c = ca.Function("jc", [x], [ca.jacobian(f(x, [0.4, 0.1, 0.0], m._vector, m._derived), x)])
-    jac_i = ca.Function("ji", [x], [ca.jacobian(g(x, [0.4, 0.1, 0.0], m._vector, m._derived), x)])
+    jac_c = ca.Function("jc", [x], [ca.jacobian(f(x, [0.4, 0.1, 0.0], m.parameter_vector, m.derived_values), x)])
+    jac_i = ca.Function("ji", [x], [ca.jacobian(g(x, [0.4, 0.1, 0.0], m.parameter_vector, m.derived_values), x)])
     for X, V in zip(*_points(m, 5, seed=1)[:2]):
         J = jac_c([X, V]).full()
         np.testing.assert_allclose(J, jac_i([X, V]).full(), rtol=1e-10, atol=1e-8)
         h = 1e-6
-        fd = np.array([(f(np.r_[X, V] + d, [0.4, 0.1, 0.0], m._vector, m._derived)
-                        - f(np.r_[X, V] - d, [0.4, 0.1, 0.0], m._vector, m._derived)).full()
+        fd = np.array([(f(np.r_[X, V] + d, [0.4, 0.1, 0.0], m.parameter_vector, m.derived_values)
+                        - f(np.r_[X, V] - d, [0.4, 0.1, 0.0], m.parameter_vector, m.derived_values)).full()
                        .ravel() / (2 * h) for d in (np.r_[h, 0], np.r_[0, h])]).T
         np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-5 * np.abs(J).max())
 
 
 PROBE = """
 import numpy as np, kneestab
-from kneestab.simulate import simulate
+from kneestab.dynamics.simulate import simulate
 m = kneestab.Model("mcr", "bi")
 t, X, V, FG = kneestab.knee_bend(200)
 res = m.evaluate(X, V, FG, t=t)

@@ -6,7 +6,8 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.emg import agreement, compare_emg, emg_figure, group_of, lagged_correlation
+from kneestab.data.emg import agreement, compare_emg, group_of, lagged_correlation
+from kneestab.report import emg_figure
 
 
 def test_known_delay_and_scale_are_recovered():

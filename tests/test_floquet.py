@@ -8,7 +8,8 @@ import pytest
 from scipy.linalg import expm
 
 from kneestab import InputError
-from kneestab import IntegrationError, floquet_multipliers
+from kneestab import floquet_multipliers
+from kneestab.errors import IntegrationError
 
 
 def markus_yamabe(t):

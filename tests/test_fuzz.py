@@ -22,10 +22,13 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import kneestab
-from kneestab import cli, paramfile, processing, trials
+from kneestab import cli
+from kneestab.data import paramfile
+from kneestab.data import processing
+from kneestab.data import trials
 from kneestab.errors import KneestabError
-from kneestab.floquet import IntegrationError
-from kneestab.trials import KneeBendTrial, LegPressTrial
+from kneestab.errors import IntegrationError
+from kneestab.data.trials import KneeBendTrial, LegPressTrial
 
 #: an overflow or invalid operation on the way to a result is a bug even when it is caught
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -311,7 +314,7 @@ def _cycle(n=40):
     model = MODELS[("hinge", "mono")]
     t, X, V, FG = kneestab.knee_bend(n)
     res = model.evaluate(X, V, FG, t=t)
-    from kneestab.cycle import reproducing_course
+    from kneestab.studies.cycle import reproducing_course
     course = reproducing_course(res)
     return model, t, X, V, course.Ee, course.Ef
 
@@ -322,7 +325,7 @@ CYCLE = _cycle()
 @fuzz(120)
 @given(st.data())
 def test_simulate(data):
-    from kneestab.simulate import simulate
+    from kneestab.dynamics import simulate
     model, t, X, V, Ee, Ef = CYCLE
     kind = data.draw(st.integers(0, 4))
     if kind == 0:

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 import kneestab
-from kneestab import ArtefactError, backend
+from kneestab import ArtefactError
+from kneestab import kernels as backend
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -91,16 +92,19 @@ def test_wheel_ships_generated_files(tmp_path):
     manifest = json.loads((GENERATED / "manifest.json").read_text())
     for name in list(manifest["artefacts"]) + ["manifest.json", "__init__.py"]:
         assert f"kneestab/_generated/{name}" in names, name
-    assert "kneestab/csrc/batch.c" in names
+    assert "kneestab/kernels/csrc/batch.c" in names
+    for init in (ROOT / "kneestab").rglob("__init__.py"):  # every subpackage
+        if "_generated" not in init.parts:
+            assert init.relative_to(ROOT).as_posix() in names, init
     for data in ("bends.c3d", "bends.csv", "press_85kg.csv", "subject.toml"):  # the demo
-        assert f"kneestab/demo_data/{data}" in names, data
+        assert f"kneestab/demo/data/{data}" in names, data
     # and an installed (not editable) copy finds and compiles them
     target = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target",
                     str(target), str(wheel)], check=True, capture_output=True)
     probe = ("import kneestab, pathlib; m = kneestab.Model(); "
              "r = m.evaluate([0.75], [0.0], [735.75]); "
-             "kneestab.backend.dynamics_for(m.variant); "
+             "kneestab.kernels.backends.dynamics_for(m.variant); "
              "print(pathlib.Path(kneestab.__file__).parent, m.backend, r.Ge[0])")
     env = {**os.environ, "PYTHONPATH": str(target), "KNEESTAB_CACHE": str(tmp_path / "cache"),
            "PYTHONDONTWRITEBYTECODE": "1"}

@@ -45,7 +45,7 @@ def test_kinematics_and_evaluate_refuse_an_unconverged_inversion(knee, monkeypat
     lo, hi = knee.valid_range
     X = np.linspace(lo, hi, 1001)
     assert np.abs(knee.kinematics(X)["newton_residual"]).max() > 0
-    monkeypatch.setattr(kneestab.model, "NEWTON_TOLERANCE", 0.0)
+    monkeypatch.setattr(kneestab.core.model, "NEWTON_TOLERANCE", 0.0)
     with pytest.raises(kneestab.KernelError, match=r"X\(q\) inversion did not converge at X\["):
         knee.kinematics(X)
     with pytest.raises(kneestab.KernelError, match="did not converge"):

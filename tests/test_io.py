@@ -9,11 +9,11 @@ import time
 
 import pytest
 
-from kneestab.io import atomic_write_bytes, atomic_write_json
+from kneestab._files import atomic_write_bytes, atomic_write_json
 
 WRITER = """
 import sys
-from kneestab.io import atomic_write_bytes
+from kneestab._files import atomic_write_bytes
 path, size = sys.argv[1], int(sys.argv[2])
 blocks = [bytes([65 + k]) * size for k in range(2)]
 print("ready", flush=True)

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 import kneestab
-import kneestab.io
-import kneestab.plots
+import kneestab._files
+import kneestab.report
 from kneestab import InputError, ParameterError, RangeError, legpress
-from kneestab.legpress import LegPressFitWarning, fit_legpress, simulate_legpress
-from kneestab.trials import LegPressTrial
+from kneestab.legpress import fit_legpress, simulate_legpress
+from kneestab.errors import LegPressFitWarning
+from kneestab.data.trials import LegPressTrial
 
 TRUTH = {"fiso_e": 18000.0, "vmax_e": 0.8, "pmax_e": 1825.0, "activation_rate": 7.0}
 INCLINATION = math.pi / 4
@@ -55,7 +56,7 @@ def test_G_is_the_knee_bend_models_Ge(geometry, rng):
 def test_metadata_is_a_kernel_not_a_variant():
     """generated/legpress.json (byte-checked against a fresh derivation by test_generated)
     is loaded as a kernel, beside the model variants."""
-    art = kneestab.backend.artefacts()
+    art = kneestab.kernels.backends.artefacts()
     assert "legpress" in art.kernels and "legpress" not in art.variants
     assert legpress.fitted_names() == ["fiso_e", "vmax_e", "pmax_e", "activation_rate"]
 
@@ -182,11 +183,11 @@ def test_recovers_with_an_isometric_trial_from_all_low_start(trials, tmp_path):
                                                              fit.correlation.T)
     text = fit.summary()
     assert "converged" in text and "fiso_e" in text and "NOT" not in text
-    json.dumps(kneestab.io.jsonable(fit.to_dict()), allow_nan=False)
-    fig = fit.figure()
+    json.dumps(kneestab._files.jsonable(fit.to_dict()), allow_nan=False)
+    from kneestab.report import legpress_figure
+    fig = legpress_figure(fit)
     assert len(fig.axes) == 6
-    kneestab.io.save_figure(fig, tmp_path / "legpress.png")
-    kneestab.plots.close(fig)
+    kneestab.report.save_figure(fig, tmp_path / "legpress.png")
     assert (tmp_path / "legpress.png").stat().st_size > 10_000
 
 

@@ -9,12 +9,11 @@ import pytest
 
 import kneestab
 from kneestab import InputError, KneestabError
-from kneestab import optimal
-from kneestab.optimal import (InfeasibleError, OptimisationError, effort, effort_comparison,
-                              floquet_optimum, frozen_time_closed_form, frozen_time_optimum,
-                              knot_matrix)
-from kneestab.region import activation_region
-from kneestab.simulate import Activations, cycle_floquet
+from kneestab.studies import optimal
+from kneestab.studies.optimal import effort, effort_comparison, floquet_optimum, frozen_time_closed_form, frozen_time_optimum, knot_matrix
+from kneestab.errors import InfeasibleError, OptimisationError
+from kneestab.core.region import activation_region
+from kneestab.dynamics import Activations, cycle_floquet
 
 SAMPLES = 120
 

@@ -5,7 +5,7 @@ import pytest
 
 import kneestab
 from kneestab import ParameterError
-from kneestab.paramfile import read_params, write_params
+from kneestab.data.paramfile import read_params, write_params
 
 
 @pytest.mark.parametrize("suffix", [".toml", ".json"])

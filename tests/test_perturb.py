@@ -7,9 +7,10 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.cycle import reproducing_course, study
-from kneestab.perturb import Perturbation, Response, perturbation_response
-from kneestab.simulate import NoCycleError, cycle_floquet
+from kneestab.studies.cycle import reproducing_course, study
+from kneestab.dynamics.perturb import Perturbation, Response, perturbation_response
+from kneestab.dynamics import cycle_floquet
+from kneestab.errors import NoCycleError
 
 
 def _coactivated(knee, flexor, Ef_level=0.05, samples=400):

@@ -9,11 +9,11 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.processing import (best_interval, cycle_features, derivatives, detect_cycles,
+from kneestab.data.processing import (best_interval, cycle_features, derivatives, detect_cycles,
                                  emg_envelope, force_consistency, knee_bend_kinematics,
                                  lowpass, mean_sd, mvc_amplitude, normalise_emg, percent_mvc,
                                  resample, sampling_rate)
-from kneestab.trials import KneeBendTrial
+from kneestab.data.trials import KneeBendTrial
 
 RATE = 1000.0
 

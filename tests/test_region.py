@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab.io import save_figure
-from kneestab.region import activation_region, region_figure
+from kneestab.core import activation_region
+from kneestab.report import region_figure, save_figure
 
 
 @pytest.fixture(scope="module", params=[("hinge", "mono"), ("mcr", "bi"), ("mcr", "mono")])

@@ -7,9 +7,9 @@ import pytest
 
 import kneestab
 from kneestab import InputError, ParameterError
-from kneestab.sensitivity import (central_difference, floquet_sensitivities,
+from kneestab.studies.sensitivity import (central_difference, floquet_sensitivities,
                                   spectral_radius_derivative, stability_sensitivities)
-from kneestab.simulate import cycle_floquet
+from kneestab.dynamics import cycle_floquet
 
 #: a geometric length, knee-internal geometry, extensor and flexor muscle properties, the
 #: mass and the margin of the minimal activations

@@ -6,7 +6,7 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.simulate import cycle_floquet, simulate
+from kneestab.dynamics import cycle_floquet, simulate
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def test_symbolic_activation_values_give_the_same_spline_and_true_derivatives(cy
     """Activations.at with CasADi symbols for the sample values: the same values as the
     numeric spline, and derivatives with respect to the samples equal to differences."""
     import casadi as ca
-    from kneestab.simulate import Activations
+    from kneestab.dynamics import Activations
     m, t, X, V, Ee, Ef = cycle
     act = Activations(t[::8], Ee[::8], Ef[::8])
     w = ca.MX.sym("w", act.t.size)

@@ -1,4 +1,4 @@
-"""Parameter sweeps (kneestab.sweeps): grids, agreement with single evaluations, impossible
+"""Parameter sweeps (kneestab.studies.sweeps): grids, agreement with single evaluations, impossible
 sets recorded, stable ranges, force-length and plateau sets, figures."""
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab import sweeps
-from kneestab.io import save_figure
+from kneestab.studies import sweeps
+from kneestab.report import save_figure, sweep_map_figure
 
 
 @pytest.fixture(scope="module")
@@ -250,28 +250,24 @@ def test_progress_calls(hinge, bend):
 
 
 def test_figures_write_png(hinge, bend, tmp_path):
-    plt = pytest.importorskip("matplotlib.pyplot")
     X, V, FG = (a[::4] for a in bend)
     grid = sweeps.sweep(hinge, {"kuf": [0.03, 0.04, 0.05, 0.06], "flexion_opt_e": [0.8, 1.0,
                                                                                   1.2]},
                         X, V, FG)
-    fig = sweeps.sweep_map_figure(grid, "kuf x flexion_opt_e")
+    fig = sweep_map_figure(grid, "kuf x flexion_opt_e")
     ax = fig.axes[0]
     assert ax.get_xlabel() == "kuf (m)" and ax.get_ylabel() == "flexion_opt_e (rad)"
     assert "stable and feasible" in fig.axes[1].get_ylabel()          # the colour bar
     np.testing.assert_allclose(ax.get_xlim(), [0.025, 0.065])         # cell edges
     paths = [save_figure(fig, tmp_path / "grid.png")]
-    plt.close(fig)
     fl = sweeps.force_length_sweep(hinge, X, V, FG, factors=[0.5, 1.0, 2.5])  # an error row
-    fig = sweeps.sweep_map_figure(fl)
+    fig = sweep_map_figure(fl)
     assert "ascending" in fig.axes[0].get_xlabel()
     paths.append(save_figure(fig, tmp_path / "fl.png"))
-    plt.close(fig)
     line = sweeps.sweep(hinge, {"kuf": [0.03, 0.04, 0.05]}, X, V, FG)
-    fig = sweeps.sweep_map_figure(line)
+    fig = sweep_map_figure(line)
     assert fig.axes[0].get_xlabel() == "kuf (m)"
     paths.append(save_figure(fig, tmp_path / "line.png"))
-    plt.close(fig)
     for path in paths:
         data = path.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000

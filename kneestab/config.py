@@ -1,0 +1,73 @@
+"""kneestab's settings from the environment, read in this one place.
+
+==================  =========================================================================
+``KNEESTAB_CACHE``  folder of the compiled kernels (default ``$XDG_CACHE_HOME/kneestab``, else
+                    ``~/.cache/kneestab``; without a home, a per-user temporary folder)
+``KNEESTAB_BACKEND`` ``compiled``, ``interpreter`` or ``auto`` (default: compiled, CasADi's
+                    interpreter with a warning when compiling is impossible)
+``KNEESTAB_THREADS`` a positive integer: at most this many threads per kernel call (default:
+                    every core)
+``CC``              the C compiler command (default ``cc``, then ``gcc``, on ``PATH``)
+==================  =========================================================================
+
+Each function reads the variable when called, so a change (a test, a notebook) takes effect on
+the next call; a bad value raises :class:`kneestab.errors.ConfigError` naming the variable and
+what it accepts, which the command line reports in one line.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import shutil
+from pathlib import Path
+
+from kneestab.errors import ConfigError
+
+BACKENDS = ("auto", "compiled", "interpreter")
+
+
+def _get(name: str) -> str:
+    return os.environ.get(name, "").strip()
+
+
+def backend_choice() -> str:
+    """``KNEESTAB_BACKEND``: "auto" (unset or empty), "compiled" or "interpreter"."""
+    choice = _get("KNEESTAB_BACKEND").lower() or "auto"
+    if choice not in BACKENDS:
+        raise ConfigError(f"KNEESTAB_BACKEND={choice!r}: use 'compiled' or 'interpreter' (or "
+                          "leave it unset for 'auto')")
+    return choice
+
+
+def thread_limit() -> int:
+    """``KNEESTAB_THREADS``: the cap on threads per kernel call (default: the core count)."""
+    text = _get("KNEESTAB_THREADS")
+    if not text:
+        return os.cpu_count() or 1
+    try:
+        limit = int(text)
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise ConfigError(f"KNEESTAB_THREADS={text!r} must be a positive integer (or unset "
+                          "for all cores)")
+    return limit
+
+
+def cache_setting() -> Path | None:
+    """``KNEESTAB_CACHE`` as a path, None when unset."""
+    text = _get("KNEESTAB_CACHE")
+    return Path(text).expanduser() if text else None
+
+
+def compiler() -> list[str] | None:
+    """``CC`` split into words (``CC="ccache gcc"``), else ``cc`` or ``gcc`` on ``PATH``;
+    None if there is none."""
+    text = _get("CC")
+    if text:
+        try:
+            return shlex.split(text)
+        except ValueError as exc:
+            raise ConfigError(f"CC={text!r} is not a command line: {exc}") from None
+    found = shutil.which("cc") or shutil.which("gcc")
+    return [found] if found else None

@@ -1,0 +1,16 @@
+"""One instant of the knee bend: the paper's Eq. 1-16 on the generated kernels.
+
+``Model`` (a variant with one parameter set) and its ``Result``; Eq. 1 solved for the extensor
+(``activation``), the region of stabilising activations (``region``), the LaTeX of the
+conditions, prescribed trajectories."""
+from kneestab.core.activation import ExtensorForFlexor, extensor_for_flexor
+from kneestab.core.latex import latex, latex_names
+from kneestab.core.model import FLEXORS, KNEES, Model, ParameterInfo, variant_metadata
+from kneestab.core.region import ActivationRegion, activation_region
+from kneestab.core.result import FIELDS, Result, finite_range, runs
+from kneestab.core.trajectories import cycle_duration, knee_bend
+
+__all__ = ["ExtensorForFlexor", "extensor_for_flexor", "latex", "latex_names", "FLEXORS",
+           "KNEES", "Model", "ParameterInfo", "variant_metadata", "ActivationRegion",
+           "activation_region", "FIELDS", "Result", "finite_range", "runs", "cycle_duration",
+           "knee_bend"]

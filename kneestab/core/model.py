@@ -1,0 +1,314 @@
+"""``Model``: one variant (knee geometry x flexor) with one parameter set."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from kneestab._validate import arrays_1d, finite, in_domain, known_name, positive
+from kneestab.kernels import artefacts, backend_for, threads_for
+from kneestab.errors import InputError, KernelError, ParameterError, RangeError
+from kneestab.core.result import Result
+
+KNEES = ("hinge", "mcr")
+#: "bi" is the paper's biarticular approximation; "bi_geometric" the path it approximates
+FLEXORS = ("mono", "bi", "bi_geometric")
+#: |X(q) - X| / X_max accepted after the in-kernel Newton inversion, times max(1, X_max/X).
+#: Newton converges to a few ulp (the tests check it), but X(q) is rounded to ~eps*(lo+lu)
+#: whatever X is (so not in metres: a 10 km leg rounds to ~1e-12 m), and the knee angle taken
+#: from X near the folded hinge (X -> 0) to ~eps*(lo+lu)/X.
+NEWTON_TOLERANCE = 1e-12
+#: a NaN of the geometry within this fraction of the range's width from one of its ends is
+#: the degenerate end itself (e.g. the fully folded hinge knee), reported as a RangeError
+RANGE_END_MARGIN = 1e-6
+#: the fields that are NaN where no activation reproduces FG (``solvable`` False)
+_UNDEFINED_WHERE_UNSOLVABLE = frozenset({"Ee", "Ef", "a1", "a2", "FG_model", "eig1_re",
+                                         "eig1_im", "eig2_re", "eig2_im"})
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    name: str
+    default: float
+    unit: str
+    description: str
+    source: str
+    domain: str           # "positive", "nonnegative" or "real"
+    knee_internal: bool   # scaled by scaled_to_knee_depth
+
+
+_INFO: dict[str, dict[str, ParameterInfo]] = {}  # per variant, built once
+
+
+def _variant_info(meta: dict) -> dict[str, ParameterInfo]:
+    if meta["variant"] not in _INFO:
+        _INFO[meta["variant"]] = {p["name"]: ParameterInfo(**p) for p in meta["parameters"]}
+    return _INFO[meta["variant"]]
+
+
+def variant_metadata(knee: str, flexor: str) -> dict:
+    """The generated metadata of one variant (parameters, kernels, outputs, LaTeX)."""
+    known_name(knee, KNEES, "knee")
+    known_name(flexor, FLEXORS, "flexor")
+    return artefacts().variants[f"{knee}_{flexor}"]
+
+
+class Model:
+    """A knee-bend model (Wagner & Blickhan 2003, Eq. 1-16): ``Model(knee="hinge", flexor="mono")``.
+
+    Parameters are SI (lengths m, forces N, angles rad); ``Model.parameter_info`` lists
+    unit, default and source of each. ``with_params(**changes)`` returns a new model.
+    """
+
+    def __init__(self, knee: str = "hinge", flexor: str = "mono", **params: float):
+        self.knee, self.flexor = knee, flexor
+        self._meta = variant_metadata(knee, flexor)
+        self.variant = self._meta["variant"]
+        self._info = _variant_info(self._meta)
+        values = {name: info.default for name, info in self._info.items()}
+        self._set(values, params)
+
+    def _set(self, values: dict, changes: dict) -> None:
+        """Check ``changes`` only (``values`` are valid already) and run the prepare kernel."""
+        values.update(self.checked_parameters(changes))
+        self._values = values
+        self._vector = np.fromiter(values.values(), dtype=np.float64, count=len(values))
+        self._vector.flags.writeable = False
+        self._derived, self._range = self._prepare()
+        self._derived.flags.writeable = False
+
+    # --- parameters ------------------------------------------------------------------------
+    @property
+    def params(self):
+        """Read-only mapping name -> value."""
+        return MappingProxyType(self._values)
+
+    @property
+    def parameter_info(self):
+        """name -> ParameterInfo(default, unit, description, source)."""
+        return MappingProxyType(self._info)
+
+    @property
+    def parameter_vector(self) -> np.ndarray:
+        """The parameters in the kernels' input order (read-only float64 array)."""
+        return self._vector
+
+    @property
+    def derived_values(self) -> np.ndarray:
+        """The prepare kernel's parameter-only quantities, the kernels' second fixed input
+        (read-only)."""
+        return self._derived
+
+    @property
+    def metadata(self):
+        """The variant's generated metadata (read-only mapping): kernel names, inputs and
+        outputs, the prepare layout, parameter constraints, the valid range."""
+        return MappingProxyType(self._meta)
+
+    def with_params(self, **changes: float) -> "Model":
+        """A new model with some parameters changed (same kernels, no re-derivation)."""
+        new = object.__new__(Model)
+        new.knee, new.flexor, new._meta, new.variant, new._info = (
+            self.knee, self.flexor, self._meta, self.variant, self._info)
+        new._set(dict(self._values), changes)
+        return new
+
+    def checked_parameters(self, params: dict) -> dict[str, float]:
+        """``params`` as floats, each name known to this variant and each value finite and in
+        its domain; ``ParameterError`` naming the first that is not."""
+        out = {}
+        for name, value in params.items():
+            known_name(name, self._info, "parameter",
+                       f" for knee={self.knee}, flexor={self.flexor}")
+            x = finite(f"parameter {name}", value, ParameterError)
+            info = self._info[name]
+            out[name] = in_domain(name, x, info.domain, info.unit)
+        return out
+
+    def _prepare(self):
+        prep = self._meta["prepare"]
+        out, _ = self._kernels.run(prep["function"], list(self._vector[:, None]), 1, [],
+                                        prep["n_out"], 1)
+        out = out[:, 0]
+        n_derived = len(prep["derived"])
+        checks = out[n_derived + 2:]
+        for value, check in zip(checks, prep["constraints"]):
+            if not (value > 0 if check["strict"] else value >= 0):
+                values = ", ".join(f"{n}={self._values[n]:g}" for n in check["parameters"])
+                raise ParameterError(f"impossible parameters: {check['message']} is violated "
+                                     f"({values})")
+        derived = out[:n_derived]
+        if not np.all(np.isfinite(derived)):
+            bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
+            raise ParameterError(f"parameters give non-finite derived quantities {bad}")
+        lo, hi = float(out[n_derived]), float(out[n_derived + 1])
+        if not lo < hi:  # e.g. a hinge thigh of 1e-41 m: |lo - lu| = lo + lu in floating point
+            raise ParameterError(f"impossible parameters: the valid range of X ({lo:g}, {hi:g}) "
+                                 f"m is empty ({self._describe_range_parameters()})")
+        return derived, (lo, hi)
+
+    def _describe_range_parameters(self) -> str:
+        return ", ".join(f"{n}={self._values[n]:g}" for n in ("lo", "lu") if n in self._values)
+
+    @property
+    def valid_range(self) -> tuple[float, float]:
+        """Open interval (X_min, X_max) of leg extension in which the geometry is defined."""
+        return self._range
+
+    def scaled_to_knee_depth(self, depth: float) -> "Model":
+        """A new model with every knee-internal coordinate (ligament attachments, patella,
+        tuberosity, flexor insertion; hinge: r, ku, kuf) scaled by depth / reference depth.
+
+        ``reference_knee_depth`` (m) is the anteroposterior knee depth, measured with a
+        caliper, that the default geometry stands for.
+        """
+        depth = positive("knee depth (m)", depth, ParameterError)
+        factor = depth / self.reference_knee_depth
+        return self.with_params(**{n: self._values[n] * factor
+                                   for n, info in self._info.items() if info.knee_internal})
+
+    @property
+    def reference_knee_depth(self) -> float:
+        """Knee depth (m) the knee-internal defaults stand for."""
+        return float(self._meta["reference_knee_depth"])
+
+    def kinematics(self, X) -> dict[str, np.ndarray]:
+        """Knee kinematics at leg extensions X (femur frame, SI): ``flexion``, ``icr_x``,
+        ``icr_y`` (instantaneous centre of rotation; the hinge's is its centre; ``icr_tibia_x``,
+        ``icr_tibia_y`` the same point in the tibia frame), moment arms
+        about it of the patellar tendon, the flexor and the ground reaction force
+        (``tendon_moment_arm``, ``flexor_moment_arm``, ``grf_moment_arm``), the patella force
+        ratio Fpt/Fq (1 for the hinge) and ``effective_extensor_moment_arm`` = ratio x
+        tendon arm, so that Ge = effective_extensor_moment_arm / grf_moment_arm; and
+        ``newton_residual`` X(q) - X of the inversion, checked like ``evaluate``'s."""
+        data = arrays_1d({"X": X})
+        self._check_range(data["X"])
+        meta = self._meta["kinematics"]
+        out, nonfinite = self._kernels.run(meta["function"], [data["X"]], data["X"].size,
+                                                [self._vector, self._derived], meta["n_out"],
+                                                threads_for(data["X"].size))
+        if nonfinite and np.isnan(out).any():  # the count includes infinities
+            i = int(np.argmax(np.isnan(out).any(axis=0)))
+            self._check_range_end(data["X"], i, "the kinematics")
+            raise KernelError(f"kinematics produced NaN at X[{i}]={data['X'][i]:g}")
+        out = dict(zip(meta["outputs"], out))
+        self._check_newton(out["newton_residual"], data["X"])
+        _check_finite(out, data, nonfinite)
+        return out
+
+    @property
+    def _kernels(self):
+        return backend_for(self.variant)
+
+    @property
+    def backend(self) -> str:
+        """'compiled' or 'interpreter': what runs this model's kernels."""
+        return self._kernels.name
+
+    # --- evaluation --------------------------------------------------------------------------
+    def evaluate(self, X, V, FG, Ee=None, Ef=None, t=None) -> Result:
+        """Stability analysis along a trajectory (Eq. 1, 10-16).
+
+        ``X`` leg extension (m), ``V`` = dX/dt (m/s, > 0 extending), ``FG`` ground reaction
+        force (N): 1-D arrays of one length. Without ``Ee``/``Ef`` the minimal stabilising
+        activations are computed (Eq. 15-16 with ``stiffness_margin``); with them, those
+        activations are analysed as given. ``t`` (s) is carried into the result.
+        """
+        arrays = {"X": X, "V": V, "FG": FG}
+        if (Ee is None) != (Ef is None):
+            raise InputError("give both Ee and Ef (prescribed activations) or neither")
+        prescribed = Ee is not None
+        if prescribed:
+            arrays.update(Ee=Ee, Ef=Ef)
+        if t is not None:
+            arrays["t"] = t
+        data = arrays_1d(arrays)
+        n = data["X"].size
+        self._check_range(data["X"])
+        if "t" in data and n > 1 and not np.all(np.diff(data["t"]) > 0):
+            i = int(np.argmax(~(np.diff(data["t"]) > 0)))
+            raise InputError(f"t must increase strictly; t[{i}]={data['t'][i]:g} is followed "
+                             f"by t[{i + 1}]={data['t'][i + 1]:g}")
+        zero = np.zeros(1)  # broadcast by the batch loop: no array of zeros
+        fields = [data["X"], data["V"], data["FG"], data.get("Ee", zero), data.get("Ef", zero),
+                  np.ones(1) if prescribed else zero]
+        meta = self._meta["sample"]
+        out, nonfinite = self._kernels.run(meta["function"], fields, n,
+                                                [self._vector, self._derived], meta["n_out"],
+                                                threads_for(n))
+        fields = dict(zip(meta["outputs"], out))
+        self._check_output(fields, data["X"], nonfinite)
+        _check_finite(fields, data, nonfinite)
+        return Result(fields, data, prescribed, self)
+
+    def _check_range(self, X: np.ndarray) -> None:
+        lo, hi = self._range
+        rng = self._meta["range"]  # closed or open interval, from the geometry
+        bad = ~(((X >= lo) & (X <= hi)) if rng["closed"] else ((X > lo) & (X < hi)))
+        if bad.any():
+            i = int(np.argmax(bad))
+            left, right = "[]" if rng["closed"] else "()"
+            raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
+                             f"{left}{lo:.6g}, {hi:.6g}{right} m ({rng['note']})")
+
+    def _check_range_end(self, X: np.ndarray, i: int, what: str) -> None:
+        """RangeError if X[i], where a kernel gave NaN, is the degenerate end of the range."""
+        lo, hi = self._range
+        if min(X[i] - lo, hi - X[i]) <= RANGE_END_MARGIN * (hi - lo):
+            raise RangeError(f"X[{i}] = {X[i]:g} m is too close to the end of the {self.knee} "
+                             f"knee's range ({lo:.6g}, {hi:.6g}) m for the kernels: {what} is "
+                             "undefined there")
+
+    def _check_newton(self, resid: np.ndarray, X: np.ndarray) -> None:
+        """KernelError where |X(q) - X| exceeds the bound of NEWTON_TOLERANCE."""
+        hi = self._range[1]
+        tight = NEWTON_TOLERANCE * hi
+        if resid.size == 0 or (resid.max() <= tight and resid.min() >= -tight):
+            return  # inside the bound's smallest value: two reductions, no temporary arrays
+        with np.errstate(over="ignore"):  # X a denormal: the bound is inf, as it should be
+            bad = ~(np.abs(resid) <= tight * np.maximum(1.0, hi / X))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise KernelError(f"X(q) inversion did not converge at X[{i}]={X[i]:g} "
+                              f"(residual {abs(resid[i]):.3g} m)")
+
+    def _check_output(self, fields: dict, X: np.ndarray, nonfinite: int) -> None:
+        self._check_newton(fields["newton_residual"], X)
+        if nonfinite == 0:
+            return
+        undefined_ok = fields["solvable"] == 0
+        for name, values in fields.items():
+            bad = np.isnan(values)
+            if name in _UNDEFINED_WHERE_UNSOLVABLE:
+                bad &= ~undefined_ok
+            if bad.any():
+                i = int(np.argmax(bad))
+                self._check_range_end(X, i, name)
+                raise KernelError(f"kernel produced NaN in {name} at sample {i} "
+                                  f"(X={X[i]:g}); please report this")
+
+    def __repr__(self):
+        changed = {k: v for k, v in self._values.items() if v != self._info[k].default}
+        extra = "".join(f", {k}={v:g}" for k, v in changed.items())
+        return f"Model(knee={self.knee!r}, flexor={self.flexor!r}{extra})"
+
+
+def _check_finite(fields: dict, data: dict, nonfinite: int) -> None:
+    """InputError naming the sample if some output overflowed to +-inf: finite inputs at the
+    edge of what the model represents (X next to the end of its range, an absurd force or
+    velocity). ``nonfinite``: the kernels' count of NaN and inf outputs (0: nothing to do);
+    NaN is handled by ``_check_output``."""
+    if nonfinite == 0:
+        return
+    bad = np.zeros(data["X"].size, dtype=bool)
+    for values in fields.values():
+        bad |= np.isinf(values)
+    if bad.any():
+        i = int(np.argmax(bad))
+        name = next(n for n, v in fields.items() if np.isinf(v[i]))
+        given = ", ".join(f"{k}[{i}]={v[i]:g}" for k, v in data.items())
+        raise InputError(f"{given} gives {name} = {fields[name][i]:g}: the input is beyond "
+                         "what the model represents in floating point (X at the end of its "
+                         "range, or an absurd force or velocity)")

@@ -1,0 +1,59 @@
+"""The region of stabilising activations at each instant (beyond the paper's minimum).
+
+With the extensor activation eliminated by Eq. 1, Ee(Ef) = p + q Ef
+(``kneestab.core.activation``: p = FG/(Ge fme), q = Gf fmf/(Ge fme)), every condition is
+linear in Ef:
+
+- 0 <= Ef <= 1 and 0 <= Ee(Ef) <= 1 (Eq. 1's reproducing interval);
+- Eq. 14 with the stiffness margin k: Ee S - Ef B <= -k, i.e. Ef (q S - B) <= -k - p S.
+
+So the admissible flexor activations form one interval [Ef_low, Ef_high] per instant (empty
+where low > high). The minimal solution of Eq. 15-16 is its lower end wherever it exists.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kneestab.core.activation import extensor_for_flexor
+
+
+@dataclass(frozen=True)
+class ActivationRegion:
+    t: np.ndarray | None
+    Ef_low: np.ndarray        # NaN where the region is empty
+    Ef_high: np.ndarray
+    Ee_low: np.ndarray        # Ee at Ef_low and Ef_high (Eq. 1)
+    Ee_high: np.ndarray
+
+    @property
+    def exists(self) -> np.ndarray:
+        return np.isfinite(self.Ef_low)
+
+    @property
+    def width(self) -> np.ndarray:
+        """Ef_high - Ef_low (0 where the region is a point or empty)."""
+        return np.where(self.exists, self.Ef_high - self.Ef_low, 0.0)
+
+
+def activation_region(res) -> ActivationRegion:
+    """The interval of Ef (with Ee from Eq. 1) that reproduces FG, keeps both activations in
+    [0, 1] and satisfies Eq. 14 with the model's stiffness margin, at every sample of ``res``
+    (a ``Result``; the activations it was evaluated with do not matter)."""
+    k = res.model.params["stiffness_margin"]
+    eq1 = extensor_for_flexor(res)
+    low, high = eq1.interval()          # both activations in [0, 1]
+    p, q = eq1.p, eq1.q
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # Eq. 14 with margin, Ee S - Ef B <= -k with Ee = p + q Ef: c Ef <= d
+        c = q * res.S - res.B
+        d = -k - p * res.S
+        high = np.where(c > 0, np.minimum(high, d / c), high)
+        low = np.where(c < 0, np.maximum(low, d / c), low)
+        # a huge FG overflows d/c to inf or NaN: only NaN needs saying (inf empties the region)
+        empty = ~eq1.forces | (low > high) | ((c == 0) & (d < 0)) | np.isnan(low) \
+            | np.isnan(high)
+    low = np.where(empty, np.nan, low)
+    high = np.where(empty, np.nan, high)
+    return ActivationRegion(res.t, low, high, eq1.extensor(low), eq1.extensor(high))

@@ -1,0 +1,128 @@
+"""Parameter files (TOML or JSON) with the documented parameter names.
+
+Either a flat mapping of parameter names to numbers, or (what ``write_params`` writes)::
+
+    # kneestab parameters
+    [model]                 # optional: the variant the values were made for
+    knee = "hinge"
+    flexor = "mono"
+
+    [parameters]
+    fiso_e = 18000.0        # N
+    vmax_e = 0.8            # m/s
+
+    [legpress]              # optional: leg-press-only parameters (e.g. from kneestab fit)
+    activation_rate = 7.0   # 1/s
+
+    [provenance]            # optional, free-form: what made the file (e.g. a fit)
+    source = "kneestab fit"
+
+Names are checked against the parameters of the model variants and of the leg-press model;
+values are range-checked by ``Model``. Knee-bend analyses ignore leg-press-only names.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+from kneestab._validate import suggestion
+from kneestab.errors import ParameterError
+from kneestab._files import atomic_write_bytes, atomic_write_text, jsonable
+
+SECTIONS = ("model", "parameters", "legpress", "provenance")
+
+
+def _load(path: Path) -> dict:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(raw)
+        elif path.suffix.lower() == ".toml":
+            data = tomllib.loads(raw.decode())
+        else:
+            raise ParameterError(f"parameter file {path}: use a .toml or .json file")
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, TOMLDecodeError
+        raise ParameterError(f"parameter file {path} is not valid "
+                             f"{path.suffix.lstrip('.').upper()}: {exc}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"parameter file {path} must hold a mapping of names to values")
+    return data
+
+
+def read_params(path, known=None) -> tuple[dict[str, float], dict]:
+    """``(parameters, model)`` from a parameter file: the name -> value mapping and the
+    optional ``[model]`` table (knee, flexor). ``known``: the accepted names (default: every
+    parameter of any variant)."""
+    path = Path(path)
+    data = _load(path)
+    structured = any(key in data for key in SECTIONS)
+    values = data.get("parameters", {}) if structured else data
+    model = data.get("model", {}) if structured else {}
+    extra = data.get("legpress", {}) if structured else {}
+    if not isinstance(extra, dict):
+        raise ParameterError(f"parameter file {path}: [legpress] must be a table")
+    values = {**values, **extra} if isinstance(values, dict) else values
+    if structured and (extra := [k for k in data if k not in SECTIONS]):
+        raise ParameterError(f"parameter file {path}: unknown section(s) {', '.join(extra)}; "
+                             f"expected {', '.join(SECTIONS)}")
+    if not isinstance(values, dict) or not isinstance(model, dict):
+        raise ParameterError(f"parameter file {path}: [parameters] and [model] must be tables")
+    known = set(known) if known is not None else all_parameter_names()
+    out = {}
+    for name, value in values.items():
+        if name not in known:
+            raise ParameterError(f"parameter file {path}: unknown parameter {name!r}"
+                                 f"{suggestion(name, sorted(known))}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise ParameterError(f"parameter file {path}: {name} must be a finite number, "
+                                 f"got {value!r}")
+        out[name] = float(value)
+    for key in model:
+        if key not in ("knee", "flexor"):
+            raise ParameterError(f"parameter file {path}: [model] accepts knee and flexor, "
+                                 f"not {key!r}")
+    return out, dict(model)
+
+
+def write_params(path, params: dict, *, knee: str | None = None, flexor: str | None = None,
+                 legpress: dict | None = None, provenance: dict | None = None) -> Path:
+    """Write a parameter file atomically (.toml or .json by the suffix)."""
+    path = Path(path)
+    data = {}
+    if knee or flexor:
+        data["model"] = {k: v for k, v in (("knee", knee), ("flexor", flexor)) if v}
+    data["parameters"] = {k: float(v) for k, v in params.items()}
+    if legpress:
+        data["legpress"] = {k: float(v) for k, v in legpress.items()}
+    if provenance:
+        data["provenance"] = jsonable(provenance)
+    if path.suffix.lower() == ".json":
+        return atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+    if path.suffix.lower() != ".toml":
+        raise ParameterError(f"parameter file {path}: use a .toml or .json file")
+    import tomli_w
+    return atomic_write_bytes(path, b"# kneestab parameters\n" + tomli_w.dumps(data).encode())
+
+
+def all_parameter_names() -> set[str]:
+    """Parameters of every model variant and of the leg-press model."""
+    return model_parameter_names() | legpress_only_names()
+
+
+def model_parameter_names() -> set[str]:
+    from kneestab.kernels import artefacts
+    return {p["name"] for meta in artefacts().variants.values()
+            for p in meta["parameters"]}
+
+
+def legpress_only_names() -> set[str]:
+    """Leg-press parameters no knee-bend model has (activation_rate, load, ...)."""
+    from kneestab.kernels import artefacts
+    meta = artefacts().kernels.get("legpress", {"parameters": []})
+    return {p["name"] for p in meta["parameters"]} - model_parameter_names()

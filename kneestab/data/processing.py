@@ -1,0 +1,503 @@
+"""Processing of measured trials: filtering, differentiation, force consistency, cycles, EMG.
+
+Typical use (README: Measured trials)::
+
+    trial = read_trial("bend.csv")
+    kin = knee_bend_kinematics(trial)              # filtered X, V, A, FG + consistency report
+    print(kin.consistency)                         # FG against m(A + g)
+    result = Model().evaluate(kin.X, kin.V, kin.FG, t=kin.t)
+    cycles = detect_cycles(kin.t, kin.X)           # [(i0, i1), ...] between deepest points
+    stats = mean_sd(cycle_features(kin.t, kin.X, cycles))
+    env = emg_envelope(trial.emg["vl"], trial.rate)
+    pct = normalise_emg(env, mvc_amplitude(mvc.emg["vl"], mvc.rate, (1.0, 2.0), t0=mvc.t[0]))
+
+Filters are zero-lag: a Butterworth low-pass of ``order`` run forward and backward
+(``scipy.signal.sosfiltfilt``). The combined response is |H|^2, i.e. -6 dB (not -3 dB) at
+``cutoff`` and of effective order 2 x ``order``; ``cutoff`` is the design cut-off of one pass.
+
+Every bad input raises :class:`kneestab.InputError` naming the argument.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from kneestab.errors import InputError
+from kneestab._validate import positive
+
+#: Default cut-offs (Hz). Markers 6 Hz: knee bends run at about 1.5 Hz [paper], so X carries
+#: its first three harmonics (<= 4.5 Hz) below 6 Hz, the usual cut-off for marker trajectories
+#: of gross movements (Winter); the acceleration (the second derivative, which amplifies noise
+#: by (2 pi f)^2) needs that low cut-off. Force 20 Hz: the force plate signal is used without
+#: differentiation and is far less noisy, so more bandwidth is kept, while mains hum (50 Hz)
+#: and plate resonances are removed. EMG envelope 6 Hz: a linear envelope that follows the
+#: activation within a 0.7 s bend but averages the rectified carrier.
+CUTOFF_MARKERS = 6.0
+CUTOFF_FORCE = 20.0
+CUTOFF_EMG = 6.0
+
+
+def _vector(name: str, x, *, min_size: int = 1) -> np.ndarray:
+    if np.iscomplexobj(x):
+        raise InputError(f"{name} must be real, got complex values")
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a 1-D array of numbers") from None
+    if a.ndim != 1:
+        raise InputError(f"{name} must be 1-D, got shape {a.shape}")
+    if a.size < min_size:
+        raise InputError(f"{name} has {a.size} samples; at least {min_size} are needed")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"{name}[{i}] = {a[i]} is not finite")
+    return a
+
+
+def _time(t, n: int | None = None, name: str = "t") -> np.ndarray:
+    t = _vector(name, t, min_size=2)
+    if n is not None and t.size != n:
+        raise InputError(f"{name} has length {t.size}, but the signal has length {n}")
+    bad = ~(np.diff(t) > 0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"{name} must increase strictly; {name}[{i}]={t[i]:g} is followed by "
+                         f"{name}[{i + 1}]={t[i + 1]:g}")
+    return t
+
+
+def sampling_rate(t, *, tolerance: float = 0.1) -> float:
+    """Rate (Hz) of a uniformly sampled time base: (n - 1) / duration.
+
+    Raises InputError if some step differs from the mean step by more than ``tolerance``
+    (relative): filters need uniform sampling (use :func:`resample`).
+    """
+    t = _time(t)
+    step = (t[-1] - t[0]) / (t.size - 1)
+    dev = np.abs(np.diff(t) - step) / step
+    if dev.max() > tolerance:
+        i = int(np.argmax(dev))
+        raise InputError(f"t is not uniformly sampled: step t[{i + 1}] - t[{i}] = "
+                         f"{t[i + 1] - t[i]:g} s differs from the mean step {step:g} s by "
+                         f"{100 * dev[i]:.0f} %; resample first (kneestab.data.processing.resample)")
+    return 1.0 / step
+
+
+def resample(t, y, t_new, *, method: str = "linear") -> np.ndarray:
+    """``y(t)`` interpolated at ``t_new`` (within [t[0], t[-1]]; no extrapolation).
+
+    ``method="linear"`` (np.interp) or ``"cubic"`` (not-a-knot cubic spline: smooth first and
+    second derivatives, for marker trajectories that will be differentiated).
+    """
+    y = _vector("y", y, min_size=2)
+    t = _time(t, y.size)
+    t_new = _vector("t_new", t_new)
+    span = t[-1] - t[0]
+    if t_new.min() < t[0] - 1e-9 * span or t_new.max() > t[-1] + 1e-9 * span:
+        raise InputError(f"t_new spans [{t_new.min():g}, {t_new.max():g}] s, beyond the "
+                         f"signal's [{t[0]:g}, {t[-1]:g}] s: resampling does not extrapolate")
+    t_new = np.clip(t_new, t[0], t[-1])
+    if method == "linear":
+        return np.interp(t_new, t, y)
+    if method == "cubic":
+        from scipy.interpolate import CubicSpline
+        if y.size < 4:
+            return np.interp(t_new, t, y)
+        return CubicSpline(t, y)(t_new)
+    raise InputError(f"method must be 'linear' or 'cubic', got {method!r}")
+
+
+def _butter(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
+    from scipy.signal import butter
+    rate = positive("rate", rate)
+    cutoff = positive("cutoff", cutoff)
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 12:
+        raise InputError(f"order must be an integer from 1 to 12, got {order!r}")
+    nyquist = rate / 2
+    if cutoff >= nyquist:
+        raise InputError(f"cutoff {cutoff:g} Hz must be below the Nyquist frequency "
+                         f"{nyquist:g} Hz (rate {rate:g} Hz / 2)")
+    try:
+        return butter(int(order), cutoff, btype=kind, fs=rate, output="sos")
+    except ValueError as exc:  # e.g. a denormal cutoff / Nyquist ratio that rounds to 0
+        raise InputError(f"cutoff {cutoff:g} Hz at rate {rate:g} Hz gives no filter: "
+                         f"{exc}") from None
+
+
+def _filtfilt(sos, x: np.ndarray, rate: float, cutoff: float, name: str) -> np.ndarray:
+    from scipy.signal import sosfiltfilt
+    minimum = 3 * (2 * len(sos) + 1)
+    if x.size <= minimum:
+        raise InputError(f"{name} has {x.size} samples; zero-lag filtering of this order needs "
+                         f"more than {minimum}")
+    # pad (odd extension) by three periods of the cut-off so that the start-up transient of
+    # each pass decays in the padding: SciPy's default (3 x (2 x sections + 1) samples) leaves
+    # errors of centimetres in X at the ends of a 1 kHz knee bend
+    padlen = min(x.size - 1, max(minimum, int(round(3 * rate / cutoff))))
+    return sosfiltfilt(sos, x, padlen=padlen)
+
+
+def lowpass(x, rate: float, cutoff: float, order: int = 4) -> np.ndarray:
+    """Zero-lag Butterworth low-pass of a 1-D signal ``x`` sampled at ``rate`` (Hz).
+
+    ``order`` per pass; run forward and backward (no phase shift, -6 dB at ``cutoff``).
+    Errors: ``cutoff`` >= Nyquist (rate/2), a signal too short for the filter, non-finite x.
+    """
+    x = _vector("x", x)
+    sos = _butter("lowpass", rate, cutoff, order)
+    return _filtfilt(sos, x, float(rate), float(cutoff), "x")
+
+
+def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
+    """First and second time derivatives ``V = dX/dt``, ``A = d2X/dt2`` of a (filtered) signal.
+
+    Central differences on the filtered signal: V by ``np.gradient`` (second order, also for
+    non-uniform t), A by the three-point second difference (x[i+1] - 2 x[i] + x[i-1]) / h^2
+    (its non-uniform form; one-sided second-order differences of V at the two ends).
+    Why not Savitzky-Golay: the low-pass filter already sets the bandwidth; a second,
+    window-dependent smoothing would make the effective cut-off depend on the sampling rate.
+    The truncation error of central differences is about (2 pi f h)^2 / 12 relative, i.e.
+    < 1e-3 for content below 6 Hz sampled at >= 200 Hz.
+    """
+    X = _vector("X", X, min_size=3)
+    t = _time(t, X.size)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        V = np.gradient(X, t, edge_order=2)
+        h1, h2 = np.diff(t)[:-1], np.diff(t)[1:]
+        A = np.empty_like(X)
+        A[1:-1] = 2.0 * ((X[2:] - X[1:-1]) / h2 - (X[1:-1] - X[:-2]) / h1) / (h1 + h2)
+        edge = np.gradient(V, t, edge_order=2)
+        A[0], A[-1] = edge[0], edge[-1]
+    bad = ~(np.isfinite(V) & np.isfinite(A))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"the derivatives of X overflow at X[{i}] = {X[i]:g} (t[{i}] = "
+                         f"{t[i]:g} s): X or its steps are too large for floating point")
+    return V, A
+
+
+# --- force consistency ------------------------------------------------------------------------
+@dataclass
+class ForceConsistency:
+    """Measured vertical force FG against the model's m (A + g) (massless leg, Eq. 10).
+
+    Computed on ``[t0 + trim, t1 - trim]`` (filter edges excluded), with both sides at the
+    same bandwidth. ``rms`` (N) of FG - m(A + g); ``relative`` = rms / (m g) (fraction of body
+    weight); ``correlation`` (Pearson); ``max_abs`` (N); ``weight_ratio`` = mean(FG - m A) / (m g)
+    (1 if the whole body weight is on the plate and the mass is right; independent of
+    where the window cuts the cycles); ``lag`` (s) that maximises the cross-correlation
+    of the dynamic parts (> 0: the force lags the kinematics). ``flagged`` if ``relative`` >
+    ``max_relative`` or ``correlation`` < ``min_correlation`` (the correlation is skipped when
+    the movement is nearly static); ``message`` says which, and why that may be.
+    """
+    rms: float
+    relative: float
+    correlation: float
+    max_abs: float
+    weight_ratio: float
+    lag: float
+    max_relative: float
+    min_correlation: float
+    flagged: bool
+    message: str
+
+    def __str__(self):
+        return (f"FG vs m(A+g): RMS {self.rms:.4g} N ({100 * self.relative:.3g} % body weight), "
+                f"r = {self.correlation:.4f}, max |diff| {self.max_abs:.4g} N, (FG - mA) / mg = "
+                f"{self.weight_ratio:.4f}, lag {1000 * self.lag:.3g} ms: {self.message}")
+
+
+def force_consistency(t, FG, A, mass: float, *, g: float = 9.81, trim: float = 0.3,
+                      max_relative: float = 0.1, min_correlation: float = 0.9,
+                      max_lag: float = 0.2) -> ForceConsistency:
+    """Compare a measured force ``FG`` (N) with ``mass * (A + g)`` (see ForceConsistency)."""
+    FG = _vector("FG", FG, min_size=3)
+    A = _vector("A", A, min_size=3)
+    t = _time(t, FG.size)
+    if A.size != FG.size:
+        raise InputError(f"A has length {A.size}, but FG has length {FG.size}")
+    mass, g = positive("mass", mass), positive("g", g)
+    trim = float(trim)
+    if not (math.isfinite(trim) and trim >= 0):
+        raise InputError(f"trim must be >= 0 s, got {trim!r}")
+    keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
+    if keep.sum() < 3:
+        raise InputError(f"the trial ({t[-1] - t[0]:g} s) is too short for trim={trim:g} s at "
+                         "both ends")
+    weight = mass * g
+    f, fm = FG[keep], mass * (A[keep] + g)
+    diff = f - fm
+    rms = float(np.sqrt(np.mean(diff ** 2)))
+    relative = rms / weight
+    dynamic = np.std(fm) > 0.02 * weight and np.std(f) > 0
+    corr = float(np.corrcoef(f, fm)[0, 1]) if dynamic else float("nan")
+    lag = _lag(t[keep], f - f.mean(), fm - fm.mean(), max_lag) if dynamic else 0.0
+    problems = []
+    if relative > max_relative:
+        problems.append(f"RMS difference {100 * relative:.3g} % of body weight > "
+                        f"{100 * max_relative:.3g} %")
+    if dynamic and not corr >= min_correlation:
+        problems.append(f"correlation {corr:.3f} < {min_correlation:.3g}")
+    if problems:
+        message = ("INCONSISTENT: " + "; ".join(problems) + ". Check the mass, the force's "
+                   "sign and units, that the markers are at hip and ankle, and the time "
+                   "alignment of force and markers")
+    else:
+        message = "consistent"
+    return ForceConsistency(rms, relative, corr, float(np.max(np.abs(diff))),
+                            float(np.mean(f - mass * A[keep]) / weight), lag, float(max_relative),
+                            float(min_correlation), bool(problems), message)
+
+
+def _lag(t, a, b, max_lag) -> float:
+    step = (t[-1] - t[0]) / (t.size - 1)
+    k_max = min(int(max_lag / step), t.size // 2)
+    best, best_k = -np.inf, 0
+    for k in range(-k_max, k_max + 1):
+        if k >= 0:
+            c = np.dot(a[k:], b[:a.size - k]) / (a.size - k)
+        else:
+            c = np.dot(a[:k], b[-k:]) / (a.size + k)
+        if c > best:
+            best, best_k = c, k
+    return best_k * step
+
+
+@dataclass
+class Kinematics:
+    """Filtered knee-bend kinematics on the trial's time base, ready for
+    ``Model.evaluate(X, V, FG, t=t)``: X (m), V (m/s), A (m/s^2), FG (N, at
+    ``cutoff_force``), ``FG_model`` = m (A + g), and the :class:`ForceConsistency` report.
+    The first and last ~``1/cutoff`` s carry filter edge effects."""
+    t: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    A: np.ndarray
+    FG: np.ndarray
+    FG_model: np.ndarray
+    mass: float
+    rate: float
+    cutoff_markers: float
+    cutoff_force: float
+    consistency: ForceConsistency
+
+
+def knee_bend_kinematics(trial, cutoff_markers: float = CUTOFF_MARKERS,
+                         cutoff_force: float = CUTOFF_FORCE, *, order: int = 4,
+                         g: float = 9.81, trim: float = 0.3, max_relative: float = 0.1,
+                         min_correlation: float = 0.9) -> Kinematics:
+    """Low-pass X (``cutoff_markers``, Hz) and FG (``cutoff_force``, Hz), differentiate X
+    (:func:`derivatives`) and check FG against m (A + g) (:func:`force_consistency`, with FG
+    filtered at ``cutoff_markers`` for the comparison so that both sides share one bandwidth).
+    Defaults and their reasons: :data:`CUTOFF_MARKERS`, :data:`CUTOFF_FORCE`.
+    ``trial`` is a KneeBendTrial (t, X, FG, mass), uniformly sampled.
+    """
+    t = _time(trial.t)
+    rate = sampling_rate(t)
+    X = _vector("X", trial.X)
+    FG = _vector("FG", trial.FG)
+    if X.size != t.size or FG.size != t.size:
+        raise InputError(f"trial {trial.name!r}: t, X, FG have lengths {t.size}, {X.size}, "
+                         f"{FG.size}")
+    Xf = lowpass(X, rate, cutoff_markers, order)
+    V, A = derivatives(t, Xf)
+    FGf = lowpass(FG, rate, cutoff_force, order)
+    FG_same_band = lowpass(FG, rate, cutoff_markers, order)
+    mass = positive("mass", trial.mass)
+    report = force_consistency(t, FG_same_band, A, mass, g=g, trim=trim,
+                               max_relative=max_relative, min_correlation=min_correlation)
+    return Kinematics(t, Xf, V, A, FGf, mass * (A + g), mass, rate, float(cutoff_markers),
+                      float(cutoff_force), report)
+
+
+# --- cycles -----------------------------------------------------------------------------------
+def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
+                  min_period: float = 0.25) -> list[tuple[int, int]]:
+    """Cycles of repeated knee bends: index pairs ``(i0, i1)`` of successive extrema of X.
+
+    ``at="min"`` (default): between successive deepest points (minima of X); ``at="max"``:
+    between successive highest points. A cycle is the samples ``i0..i1`` inclusive
+    (``slice(i0, i1 + 1)``). Only complete cycles between *interior* extrema are returned, so a
+    recording of N bends that starts and ends standing gives N - 1 min-to-min cycles.
+    Detection: ``scipy.signal.find_peaks`` with a prominence of at least ``prominence`` (m;
+    default 0.3 x the 5-95 % range of X, robust to noise and outliers) and extrema at least
+    ``min_period`` (s) apart. Pass the filtered X. Fewer than two extrema -> InputError.
+    """
+    from scipy.signal import find_peaks
+    X = _vector("X", X, min_size=3)
+    t = _time(t, X.size)
+    if at not in ("min", "max"):
+        raise InputError(f"at must be 'min' or 'max', got {at!r}")
+    lo, hi = np.percentile(X, [5, 95])
+    span = hi - lo
+    if prominence is None:
+        if not span > 0:
+            raise InputError("X is constant: no knee bends to detect")
+        prominence = 0.3 * span
+    prominence = positive("prominence", prominence)
+    min_period = positive("min_period", min_period)
+    step = (t[-1] - t[0]) / (t.size - 1)
+    distance = max(1, int(round(min_period / step)))
+    peaks, _ = find_peaks(-X if at == "min" else X, prominence=prominence, distance=distance)
+    if peaks.size < 2:
+        what = "minima" if at == "min" else "maxima"
+        raise InputError(f"found {peaks.size} {what} of X with prominence >= {prominence:.3g} m; "
+                         "at least two are needed for one complete cycle")
+    return [(int(a), int(b)) for a, b in zip(peaks[:-1], peaks[1:])]
+
+
+def cycle_features(t, X, cycles) -> dict[str, list[float]]:
+    """Per-cycle ``duration`` (s), ``frequency`` (Hz), ``X_min``, ``X_max`` and ``amplitude``
+    (X_max - X_min, m) of cycles from :func:`detect_cycles`."""
+    X = _vector("X", X)
+    t = _time(t, X.size)
+    out = {"duration": [], "frequency": [], "X_min": [], "X_max": [], "amplitude": []}
+    for i0, i1 in cycles:
+        if not 0 <= i0 < i1 < X.size:
+            raise InputError(f"cycle ({i0}, {i1}) is not a valid index range for {X.size} samples")
+        seg = X[i0:i1 + 1]
+        d = float(t[i1] - t[i0])
+        out["duration"].append(d)
+        out["frequency"].append(1.0 / d)
+        out["X_min"].append(float(seg.min()))
+        out["X_max"].append(float(seg.max()))
+        out["amplitude"].append(float(seg.max() - seg.min()))
+    return out
+
+
+class MeanSD(NamedTuple):
+    """Mean, sample standard deviation (ddof=1; NaN for one cycle) and count."""
+    mean: float
+    sd: float
+    n: int
+
+    def __str__(self):
+        return f"{self.mean:.4g} ± {self.sd:.2g} (n={self.n})"
+
+
+def mean_sd(per_cycle: dict, *, skip_nan: bool = False) -> dict[str, MeanSD]:
+    """``{name: [value per cycle]}`` -> ``{name: MeanSD(mean, sd, n)}``.
+
+    A non-finite value raises InputError naming the quantity and cycle, unless ``skip_nan``
+    (then it is left out and ``n`` counts the cycles used).
+    """
+    out = {}
+    for name, values in per_cycle.items():
+        a = np.asarray(values, dtype=float).ravel()
+        if a.size == 0:
+            raise InputError(f"{name}: no cycles")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            if not skip_nan:
+                i = int(np.argmax(bad))
+                raise InputError(f"{name}: value of cycle {i} is {a[i]} (not finite); pass "
+                                 "skip_nan=True to leave such cycles out")
+            a = a[~bad]
+            if a.size == 0:
+                raise InputError(f"{name}: no finite value in any cycle")
+        # in units of the largest |value|: sums of values near 1e308 must not overflow
+        scale = float(np.max(np.abs(a))) or 1.0
+        mean = scale * float(np.mean(a / scale))
+        sd = scale * float(np.std(a / scale, ddof=1)) if a.size > 1 else float("nan")
+        if math.isinf(sd):
+            raise InputError(f"{name}: the standard deviation exceeds the float range")
+        out[name] = MeanSD(mean, sd, int(a.size))
+    return out
+
+
+# --- EMG --------------------------------------------------------------------------------------
+def emg_envelope(emg, rate: float, cutoff: float = CUTOFF_EMG, *, order: int = 4,
+                 highpass: float | None = None) -> np.ndarray:
+    """Linear envelope of raw EMG (V): remove the mean, optionally high-pass at ``highpass``
+    Hz (zero-lag, removes movement artefacts; e.g. 20), full-wave rectify, zero-lag low-pass
+    at ``cutoff`` Hz. For a zero-mean carrier of standard deviation s(t) with Gaussian
+    amplitude distribution the envelope is s(t) * sqrt(2 / pi). Not clipped at 0.
+    """
+    x = _vector("emg", emg)
+    x = x - x.mean()
+    if highpass is not None:
+        sos = _butter("highpass", rate, highpass, order)
+        x = _filtfilt(sos, x, float(rate), float(highpass), "emg")
+    sos = _butter("lowpass", rate, cutoff, order)
+    return _filtfilt(sos, np.abs(x), float(rate), float(cutoff), "emg")
+
+
+def best_interval(envelope, rate: float, duration: float, *, t0: float = 0.0
+                  ) -> tuple[float, float]:
+    """The window (start, stop) in s of length ``duration`` with the highest mean envelope
+    (the plateau of a maximum voluntary contraction)."""
+    env = _vector("envelope", envelope)
+    rate, duration = positive("rate", rate), positive("duration", duration)
+    w = int(round(duration * rate)) + 1
+    if w > env.size:
+        raise InputError(f"duration {duration:g} s is longer than the recording "
+                         f"({(env.size - 1) / rate:g} s)")
+    c = np.concatenate([[0.0], np.cumsum(env)])
+    means = (c[w:] - c[:-w]) / w
+    i = int(np.argmax(means))
+    return (t0 + i / rate, t0 + (i + w - 1) / rate)
+
+
+def mvc_amplitude(mvc_emg, rate: float, interval, *, cutoff: float = CUTOFF_EMG,
+                  order: int = 4, highpass: float | None = None, t0: float = 0.0) -> float:
+    """Mean amplitude (V) of a maximum-voluntary-contraction recording over an interval, as the
+    paper normalises EMG: the envelope (:func:`emg_envelope`, same options as for the trial)
+    averaged over ``interval`` - the integral of the rectified signal over the interval
+    divided by its duration, up to the envelope's smoothing at the interval's ends.
+
+    ``interval``: ``(start, stop)`` in s on the recording's time base (sample k at
+    ``t0 + k / rate``), or a duration in s: then the window of that length with the highest
+    mean (:func:`best_interval`).
+    """
+    env = emg_envelope(mvc_emg, rate, cutoff, order=order, highpass=highpass)
+    rate = float(rate)
+    if np.isscalar(interval):
+        interval = best_interval(env, rate, interval, t0=t0)
+    try:
+        start, stop = (float(v) for v in interval)
+    except (TypeError, ValueError):
+        raise InputError(f"interval must be (start, stop) in s or a duration, got {interval!r}"
+                         ) from None
+    times = t0 + np.arange(env.size) / rate
+    if not (start < stop and start >= times[0] - 0.5 / rate and stop <= times[-1] + 0.5 / rate):
+        raise InputError(f"interval ({start:g}, {stop:g}) s must be increasing and lie within "
+                         f"the recording [{times[0]:g}, {times[-1]:g}] s")
+    keep = (times >= start - 1e-9) & (times <= stop + 1e-9)
+    if keep.sum() < 2:
+        raise InputError(f"interval ({start:g}, {stop:g}) s holds fewer than two samples")
+    amplitude = float(env[keep].mean())
+    if not amplitude > 0:
+        raise InputError("the MVC recording has no amplitude in the interval")
+    return amplitude
+
+
+def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
+    """EMG envelope as **percent** of the MVC amplitude (%MVC): 100 * envelope / mvc.
+
+    Use the same envelope options (cut-off, high-pass) for the trial and the MVC recording.
+    """
+    env = _vector("envelope", envelope)
+    mvc = positive("mvc_amplitude", mvc_amplitude)
+    with np.errstate(over="ignore"):
+        out = 100.0 * env / mvc
+    if not np.isfinite(out).all():
+        raise InputError(f"mvc_amplitude = {mvc:g} V is too small for the envelope (up to "
+                         f"{np.abs(env).max():g} V): the %MVC overflows")
+    return out
+
+
+def percent_mvc(trial, mvc: dict, *, cutoff: float = CUTOFF_EMG, order: int = 4,
+                highpass: float | None = None) -> dict[str, np.ndarray]:
+    """%MVC envelope of every EMG channel of ``trial``, ``mvc`` = {muscle: MVC amplitude (V)}
+    from :func:`mvc_amplitude`."""
+    rate = sampling_rate(trial.t)
+    missing = [m for m in trial.emg if m not in mvc]
+    if missing:
+        raise InputError(f"no MVC amplitude for muscle(s) {', '.join(missing)}; "
+                         f"given: {', '.join(mvc) or '(none)'}")
+    return {m: normalise_emg(emg_envelope(x, rate, cutoff, order=order, highpass=highpass),
+                             mvc[m]) for m, x in trial.emg.items()}

@@ -1,0 +1,206 @@
+"""Running the generated kernels: compiled C (default) or CasADi's interpreter (fallback).
+
+``Kernels.for_variant`` compiles a variant on its first use (``kneestab.kernels.cache``) and
+drives it by the C batch loop through ctypes; if no compiler is found or compiling fails, the
+``.casadi`` files are run by CasADi's interpreter, with one warning.
+``KNEESTAB_BACKEND=compiled|interpreter`` forces one (``kneestab.config``).
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import threading
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from kneestab import config
+from kneestab._progress import logger
+from kneestab.errors import BackendWarning, KernelError
+from kneestab.kernels.artefacts import Artefacts, artefacts
+from kneestab.kernels.cache import build_library
+
+#: below this many samples per thread, extra threads cost more than they save
+SAMPLES_PER_THREAD = 20_000
+
+
+class CompiledBackend:
+    """One variant's kernels driven by the C batch loop on NumPy buffers (ctypes)."""
+    name = "compiled"
+
+    def __init__(self, library: Path, load_as: str | None = None):
+        self.library = library
+        self._lib = ctypes.CDLL(load_as or str(library.resolve()))
+        if self._lib.ks_abi_version() != 2:
+            raise KernelError(f"{library} has an unexpected ABI version")
+        self._batch = self._lib.ks_batch
+        self._batch.restype = ctypes.c_int
+        self._batch.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
+                                ctypes.c_int, ctypes.c_longlong, ctypes.c_int,
+                                ctypes.POINTER(ctypes.c_longlong)]
+        self._fns: dict[str, tuple[int, int]] = {}
+
+    def _function(self, name: str) -> tuple[int, int]:
+        if name not in self._fns:
+            f = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
+            w = ctypes.cast(getattr(self._lib, name + "_work"), ctypes.c_void_p).value
+            self._fns[name] = (f, w)
+        return self._fns[name]
+
+    def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
+            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+        """Evaluate ``function`` on n samples.
+
+        ``fields``: one float64 array per sample input, of length n or 1 (broadcast).
+        Returns the outputs (n_out, n) and the number of non-finite (NaN or inf) outputs.
+        """
+        fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
+        fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
+        strides = (ctypes.c_longlong * len(fields))(*[0 if x.size == 1 else 1 for x in fields])
+        field_ptrs = (ctypes.c_void_p * len(fields))(*[x.ctypes.data for x in fields])
+        fixed_ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
+        out = np.empty((n_out, n), dtype=np.float64)
+        nan_count = ctypes.c_longlong(0)
+        f, w = self._function(function)
+        status = self._batch(f, w, field_ptrs, strides, len(fields), fixed_ptrs, len(fixed),
+                             out.ctypes.data, n_out, n, threads, ctypes.byref(nan_count))
+        if status != 0:
+            raise KernelError(f"kernel {function} failed with status {status}")
+        return out, nan_count.value
+
+
+class InterpreterBackend:
+    """The same kernels from the ``.casadi`` files, run by CasADi's virtual machine."""
+    name = "interpreter"
+    CHUNK = 4096
+
+    def __init__(self, artefacts: Artefacts):
+        self._artefacts = artefacts
+        self._mapped: dict = {}
+        self._lock = threading.Lock()
+
+    def _function(self, name: str, n: int):
+        fn = self._artefacts.function(name)
+        with self._lock:
+            if (name, n) not in self._mapped:
+                self._mapped[name, n] = fn.map(n, "thread", max(1, os.cpu_count() or 1))
+            return self._mapped[name, n]
+
+    def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
+            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+        """Same contract as ``CompiledBackend.run``."""
+        sample = np.vstack([np.broadcast_to(np.asarray(x, dtype=np.float64), (n,)) for x in fields])
+        out = np.empty((n_out, n))
+        chunk = min(n, self.CHUNK) or 1
+        mapped = self._function(function, chunk)
+        for start in range(0, n, chunk):
+            block = sample[:, start:start + chunk]
+            width = block.shape[1]
+            if width < chunk:  # pad the last block to the mapped width
+                block = np.hstack([block, np.repeat(block[:, -1:], chunk - width, axis=1)])
+            out[:, start:start + width] = mapped(block, *fixed).full()[:, :width]
+        return out, int((~np.isfinite(out)).sum())
+
+
+class Kernels:
+    """Runs a variant's kernels: compiled on first use of the variant (cached on disk), or by
+    CasADi's interpreter if that is forced or compiling is impossible (one warning)."""
+
+    def __init__(self, art: Artefacts, choice: str):
+        self.artefacts, self.choice = art, choice
+        self._compiled: dict[str, CompiledBackend] = {}
+        self._dynamics: dict = {}
+        self._interpreter = InterpreterBackend(art)
+        self._warned = False
+        self._lock = threading.Lock()
+
+    def for_variant(self, variant: str):
+        if self.choice == "interpreter":
+            return self._interpreter
+        with self._lock:
+            if variant in self._compiled:
+                return self._compiled[variant]
+            try:
+                backend = self._load(variant)
+            except (KernelError, OSError) as exc:
+                if self.choice == "compiled":
+                    raise
+                logger.info("compiled kernels of %s unavailable: %s", variant, exc)
+                if not self._warned:
+                    warnings.warn(f"kneestab: compiled kernels unavailable ({exc}); using "
+                                  "CasADi's interpreter, about 10x slower", BackendWarning,
+                                  stacklevel=4)
+                    self._warned = True
+                return self._interpreter
+            self._compiled[variant] = backend
+            return backend
+
+    def _load(self, variant: str) -> "CompiledBackend":
+        """The compiled library; one that loads but is not what this kneestab expects (an
+        unknown ABI, missing symbols) is discarded and rebuilt once."""
+        path = build_library(self.artefacts, variant)
+        try:
+            return CompiledBackend(path)
+        except (KernelError, OSError, AttributeError):
+            for stale in (path, path.with_name(path.name + ".sha256")):
+                stale.unlink(missing_ok=True)
+            path = build_library(self.artefacts, variant)
+            # another spelling of the path: the dynamic loader would return the discarded
+            # library, still loaded under the old one
+            return CompiledBackend(path, load_as=os.path.join(str(path.resolve().parent), ".",
+                                                              path.name))
+
+    def dynamics(self, variant: str):
+        """Eq. 10 of ``variant`` as a CasADi Function with derivatives: the compiled library
+        through ``casadi.external``, or the ``.casadi`` form when the kernels are interpreted."""
+        import casadi
+
+        name = self.artefacts.variants[variant]["dynamics"]["function"]
+        with self._lock:
+            if name in self._dynamics:
+                return self._dynamics[name]
+        fn = None
+        if isinstance(self.for_variant(variant), CompiledBackend):
+            try:
+                with self._lock:
+                    fn = casadi.external(name, str(build_library(self.artefacts, variant,
+                                                                 part="dynamics")))
+            except (KernelError, OSError, RuntimeError) as exc:
+                if self.choice == "compiled":
+                    raise KernelError(f"cannot load the compiled dynamics of {variant}: "
+                                      f"{exc}") from exc
+                warnings.warn(f"kneestab: compiled dynamics unavailable ({exc}); simulating "
+                              "with CasADi's interpreter", BackendWarning, stacklevel=3)
+        if fn is None:
+            fn = self.artefacts.function(name)
+        with self._lock:
+            return self._dynamics.setdefault(name, fn)
+
+
+_lock = threading.Lock()
+_state: dict = {}
+
+
+def kernels() -> Kernels:
+    """The process-wide kernel runner; KNEESTAB_BACKEND=compiled|interpreter forces one."""
+    with _lock:
+        if "kernels" not in _state:
+            _state["kernels"] = Kernels(artefacts(), config.backend_choice())
+        return _state["kernels"]
+
+
+def backend_for(variant: str):
+    """The backend (compiled or interpreter) that runs ``variant``'s kernels."""
+    return kernels().for_variant(variant)
+
+
+def dynamics_for(variant: str):
+    """Eq. 10 of ``variant`` with its derivatives, as a CasADi Function (see Kernels.dynamics)."""
+    return kernels().dynamics(variant)
+
+
+def threads_for(n: int) -> int:
+    """Threads for n samples: KNEESTAB_THREADS caps it (default: all cores)."""
+    return max(1, min(config.thread_limit(), n // SAMPLES_PER_THREAD))

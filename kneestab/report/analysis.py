@@ -1,0 +1,98 @@
+"""The report of one measured trial (``kneestab.studies.analysis``): analysis.md,
+analysis.json and the figures (trajectory and stability, force consistency, EMG against the
+predicted activations)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from kneestab.report.bundle import write_bundle
+from kneestab.report.figures import subplots, trajectory_figure
+
+
+def markdown(analysis) -> str:
+    d = analysis.as_dict()
+    s, inp = d["stability"], d["inputs"]
+    lines = [f"# kneestab analyze: {inp['trial']}", "",
+             f"Model: knee={d['model']['knee']}, flexor={d['model']['flexor']}; "
+             f"{inp['samples']} samples over {inp['duration_s']:.3g} s at {inp['rate_hz']:.4g} Hz; "
+             f"body mass {inp['mass_kg']:g} kg; low-pass {inp['cutoff_markers_hz']:g} Hz "
+             f"(markers), {inp['cutoff_force_hz']:g} Hz (force).", ""]
+    if d["warnings"]:
+        lines += ["## Warnings", ""] + [f"- {w}" for w in d["warnings"]] + [""]
+    fc = d["force_consistency"]
+    lines += ["## Inputs", "",
+              f"FG against m(Ẍ + g): RMS {fc['rms']:.3g} N ({100 * fc['relative']:.2g} % of body "
+              f"weight), r = {fc['correlation']:.3f}, weight ratio {fc['weight_ratio']:.3f}, "
+              f"lag {1000 * fc['lag']:.0f} ms — {fc['message']}", "",
+              "## Stability (minimal activations, Eq. 15-16)", "",
+              "| measure | whole trial |", "|---|---:|",
+              f"| stable (a1 < 0, a2 < 0) | {s['fraction_stable']:.0%} |",
+              f"| feasible (activations in [0, 1]) | {s['fraction_feasible']:.0%} |",
+              f"| stable and feasible | {s['fraction_stable_and_feasible']:.0%} |",
+              f"| max Re λ (1/s) | {s['max_real_eigenvalue']:.3g} |", ""]
+    cyc = d["cycles"]
+    if cyc["count"]:
+        lines += [f"{cyc['count']} cycles (between successive deepest points), mean ± SD:", "",
+                  "| quantity | mean | SD | n |", "|---|---:|---:|---:|"]
+        for name, ms in cyc["mean_sd"].items():
+            lines.append(f"| {name} | {ms['mean']:.4g} | {ms['sd']:.2g} | {ms['n']} |")
+        lines.append("")
+    if d["emg"]["agreement"]:
+        lines += ["## Predicted activation vs EMG", "",
+                  "| muscle | group | normalised as | samples used | r | RMS difference | "
+                  "best lag (ms) | r at best lag |", "|---|---|---|---:|---:|---:|---:|---:|"]
+        for a in d["emg"]["agreement"]:
+            lines.append(f"| {a['muscle']} | {a['group']} | "
+                         f"{d['emg']['normalisation'][a['muscle']]} | "
+                         f"{a['fraction_defined']:.0%} | {a['pearson_r']:.2f} | "
+                         f"{a['rms_difference']:.3f} | {1000 * a['best_lag']:.0f} | "
+                         f"{a['r_at_best_lag']:.2f} |")
+        lines += ["", "A positive lag means the EMG leads the prediction (electromechanical "
+                  "delay).", ""]
+    lines += ["Figures: trajectory.png (X, V, FG, G, activations, eigenvalues), "
+              "force_consistency.png" + (", emg.png" if d["emg"]["agreement"] else "") + ".", ""]
+    return "\n".join(lines)
+
+
+def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
+    """Predicted activations and normalised EMG over the trial, one panel per group."""
+    fig, axes = subplots(2, 1, figsize=(10, 6), sharex=True, constrained_layout=True)
+    t = result.t
+    for ax, group, name in ((axes[0], "extensor", "Ee"), (axes[1], "flexor", "Ef")):
+        pred = getattr(result, name)
+        ax.plot(t, np.where(result.feasible, pred, np.nan), "k-", lw=1.5,
+                label=f"predicted {name} (minimal, feasible)")
+        for a in agreements:
+            if a.group == group:
+                ax.plot(t, percent_mvc[a.muscle] / 100, lw=1,
+                        label=f"EMG {a.muscle}: r = {a.pearson_r:.2f}, "
+                              f"lag {1000 * a.best_lag:.0f} ms")
+        ax.set_ylabel(f"{group} activation (1 = 100 % MVC)")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[1].set_xlabel("t (s)")
+    fig.suptitle(title or "Predicted activation vs normalised EMG")
+    return fig
+
+
+def consistency_figure(kin, title: str | None = None):
+    fig, ax = subplots(figsize=(9, 3.5), constrained_layout=True)
+    ax.plot(kin.t, kin.FG, lw=1, label="FG measured (filtered)")
+    ax.plot(kin.t, kin.FG_model, lw=1, label="m (Ẍ + g) from the markers")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("vertical force (N)")
+    ax.legend(fontsize=8)
+    ax.set_title(title or f"Force consistency: {kin.consistency.message}", fontsize=9)
+    return fig
+
+
+def write_report(analysis, out) -> dict[str, Path]:
+    """analysis.json, analysis.md and figures into ``out`` (atomic writes)."""
+    m = analysis.model
+    figures = {"trajectory": trajectory_figure(
+                   analysis.result, f"{analysis.trial.name}: knee={m.knee}, flexor={m.flexor}"),
+               "force_consistency": consistency_figure(analysis.kinematics)}
+    if analysis.agreements:
+        figures["emg"] = emg_figure(analysis.result, analysis.emg_percent, analysis.agreements)
+    return write_bundle(out, "analysis", analysis.as_dict(), markdown(analysis), figures)

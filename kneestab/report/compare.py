@@ -1,0 +1,233 @@
+"""The report of the four-variant comparison (``kneestab.studies.compare``): compare.md from
+the comparison's JSON-ready dictionary (so a report can be rebuilt from compare.json alone),
+compare.json and the figures."""
+from __future__ import annotations
+
+import numpy as np
+
+from kneestab.report.bundle import write_bundle
+from kneestab.report.compare_figures import (activation_figure, eigenvalue_figure,
+                                             multiplier_figure, perturbation_figure,
+                                             regions_figure, uncertain_sweeps_figure)
+from kneestab.report.figures import fourbar_figure, geometric_functions_figure
+from kneestab.report.sweeps import sweep_map_figure
+
+
+def _pct(x: float) -> str:
+    return f"{x:.1%}" if 0 < x < 0.01 else f"{x:.0%}"
+
+
+def _span(r) -> str:
+    return "none" if not np.isfinite(r[0]) else f"{r[0]:.2f}-{r[1]:.2f}"
+
+
+def markdown(comparison) -> str:
+    """The comparison as a Markdown report."""
+    return _markdown(comparison.as_dict())
+
+
+def _markdown(d: dict) -> str:
+    h = d["headline"]
+    lines = ["# kneestab compare: four model variants", "",
+             f"Trajectory: {d['trajectory']['samples']} samples over "
+             f"{d['trajectory']['duration_s']:.3g} s, X from {d['trajectory']['X_range_m'][0]:.3f} "
+             f"to {d['trajectory']['X_range_m'][1]:.3f} m.", "",
+             f"**{h['statement']}**", "",
+             "| variant | both Re(λ) < 0 | feasible | stable and feasible | whole cycle | "
+             "Ee range (feasible) | Ef range (feasible) | activation > 1 | max Re(λ) (1/s) |",
+             "|---|---:|---:|---:|:-:|---|---|---:|---:|"]
+    for v in d["variants"].values():
+        lines.append(
+            f"| {v['label']} | {v['fraction_both_eigenvalues_negative']:.0%} | "
+            f"{v['fraction_feasible']:.0%} | {v['fraction_stable_and_feasible']:.0%} | "
+            f"{'yes' if v['whole_cycle_stable_and_feasible'] else 'no'} | "
+            f"{_span(v['Ee_range_feasible'])} | {_span(v['Ef_range_feasible'])} | "
+            f"{_pct(v['fraction_activation_above_one'])} | "
+            f"{v['max_real_eigenvalue_per_s']:.3g} |")
+    lines += ["", "## Where and why stability fails", ""]
+    for v in d["variants"].values():
+        spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
+        lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle.")
+        for key, why in v["why_not"].items():
+            dom = max(why["dominant_positive_S_term"], key=why["dominant_positive_S_term"].get)
+            s_terms = ", ".join(f"{t.replace('_', '-')} {x:.3g}"
+                                for t, x in why["mean_S_terms_N_per_m"].items())
+            lines.append(f"- {_pct(why['fraction_of_cycle'])} of the cycle: {why['explanation']}; "
+                         f"the largest positive term of S there is the {dom.replace('_', '-')} "
+                         f"term (mean S terms, N/m: {s_terms}).")
+        lines.append("")
+    lines += ["## (a) Co-activation added to the minimal flexor activation", "",
+              "| variant | " + " | ".join(f"+{c}" for c in next(iter(d["variants"].values()))
+                                           ["coactivation"]) + " |",
+              "|---|" + "---:|" * len(next(iter(d["variants"].values()))["coactivation"])]
+    for v in d["variants"].values():
+        lines.append(f"| {v['label']} | " + " | ".join(
+            f"{x['fraction_stable_and_feasible']:.0%}" for x in v["coactivation"].values()) + " |")
+    lines += ["", "Fractions of the cycle stable and feasible; the extensor is re-solved from "
+              "Eq. 1 so that FG is reproduced.", ""]
+    if any(v["sweeps"] for v in d["variants"].values()):
+        lines += ["## (d) Force-length slopes and the uncertain parameters", "",
+                  "Range of the fraction of the cycle stable and feasible over each sweep, the "
+                  "best value, and whether any value makes the whole cycle stable and feasible "
+                  "(force-length: limb widths scaled 0.5-2x, slope = 1/width; others "
+                  "+-30 % or +-15 deg around the default).", "",
+                  "| variant | sweep | fraction range | best | whole cycle anywhere |",
+                  "|---|---|---|---|:-:|"]
+        for v in d["variants"].values():
+            for name, sw in v["sweeps"].items():
+                if "best" not in sw:
+                    continue
+                lo, hi = sw["fraction_stable_and_feasible_range"]
+                best = ", ".join(f"{k}={x:.3g}" for k, x in sw["best"].items())
+                lines.append(f"| {v['label']} | {name} | {lo:.0%}-{hi:.0%} | {best} | "
+                             f"{'yes' if sw['any_whole_cycle'] else 'no'} |")
+        lines.append("")
+    if any(v["cycle"] for v in d["variants"].values()):
+        lines += _cycle_markdown(d)
+    lines += [
+              "## (c) How good is the biarticular approximation?", ""]
+    for key, v in d["biarticular_approximation_check"].items():
+        ratio = v["sweeps"].get("hip_knee_ratio")
+        spread = ("" if not ratio or "best" not in ratio else
+                  "; over hip:knee moment-arm ratios 1-3: {:.0%}-{:.0%}".format(
+                      *ratio["fraction_stable_and_feasible_range"]))
+        lines.append(f"- {v['label']}: flexor length changes by "
+                     f"{1000 * v['flexor_length_change_m']:.1f} mm over the trajectory (max "
+                     f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
+                     f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle"
+                     f"{spread}.")
+    lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
+              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png, "
+              "sweeps_uncertain_parameters.png, activation_regions.png, "
+              "floquet_multipliers.png, perturbations.png.", ""]
+    return "\n".join(lines)
+
+
+def _perturbation_rows(label: str, perturbations: list) -> list[str]:
+    rows = []
+    for p in perturbations:
+        factor = p["factor_per_cycle"]
+        back = "no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s"
+        note = p["failure"].split(": ", 1)[-1] if p["failure"] else ""
+        factor = "—" if factor is None or factor != factor else f"{factor:.3g}"  # None: JSON
+        rows.append(f"| {label} | {p['perturbation']} | {1000 * p['peak_deviation_m']:.3g} | "
+                    f"{factor} | {back} | {note} |")
+    return rows
+
+
+def _effort_markdown(d: dict) -> list[str]:
+    lines = ["", "### Optimal co-activation: effort J = ∫ Ee² + Ef² dt over the cycle", "",
+             "(a) the paper's minimal solution (a valid course only if feasible and stable at "
+             "every instant), (b) the least-effort course that is frozen-time stable at every "
+             "instant (Eq. 1, Eq. 14 with the margin), (c) the least-effort course whose cycle "
+             "is a periodic orbit with all |μ| ≤ 0.9 (IPOPT; Ef at 20 knots, Ee from Eq. 1). "
+             "An effort is shown only for a valid, converged and independently verified "
+             "solution.", "",
+             "| variant | (a) minimal | (b) frozen-time optimum | (c) Floquet optimum | "
+             "(c): max abs(μ), frozen-time stable |", "|---|---|---|---|---|"]
+    for v in d["variants"].values():
+        rows = (v["cycle"] or {}).get("effort_comparison")
+        if not rows:
+            continue
+
+        def cell(row):
+            if row["valid"]:
+                return f"{row['effort']:.4g} s"
+            if "infeasible" in (row["reason"] or "") and row["converged"] is None:
+                why = "infeasible"
+            elif row["converged"] is None:
+                why = "not valid"
+            elif row["converged"]:
+                why = "not verified"
+            else:
+                why = f"not converged: {row['status']}"
+            return f"— ({why})"
+        flo = rows["floquet"]
+        extra = (f"{flo['spectral_radius']:.3g}, {flo['frozen_stable_fraction']:.0%}"
+                 if flo["valid"] else (flo["reason"] or "").replace("|", "\\|"))
+        lines.append(f"| {v['label']} | {cell(rows['paper_minimum'])} | "
+                     f"{cell(rows['frozen_time'])} | {cell(flo)} | {extra} |")
+    optimal = [(v["label"], v["cycle"]["optimal_perturbations"]) for v in d["variants"].values()
+               if (v["cycle"] or {}).get("optimal_perturbations")]
+    if optimal:
+        lines += ["", "Perturbations of the Floquet-optimal cycles:", "",
+                  "| variant | perturbation | peak d (mm) | factor per cycle | returned after | "
+                  "note |", "|---|---|---:|---:|---|---|"]
+        for label, perturbations in optimal:
+            lines += _perturbation_rows(label, perturbations)
+    return lines
+
+
+def _cycle_markdown(d: dict) -> list[str]:
+    lines = ["## Is the cycle really stable? Floquet multipliers and perturbations", "",
+             "Activation course simulated: the minimal solution where it is a valid activation, "
+             "elsewhere the nearest activation in [0, 1] that reproduces FG (Eq. 1). The cycle "
+             "is simulated from the trajectory's first state (CVODES, the compiled Eq. 10); "
+             "its Floquet multipliers come from the sensitivities over one period "
+             "(|μ| < 1: asymptotically stable).", "",
+             "| variant | region exists | course = minimal | frozen-time stable | "
+             "Floquet multipliers | verdict | verdicts disagree |",
+             "|---|---:|---:|---:|---|---|:-:|"]
+    for v in d["variants"].values():
+        c = v["cycle"]
+        if c is None:
+            continue
+        flo = c.get("floquet")
+        mus = ("—" if flo is None else
+               ", ".join(f"{complex(a, b):.3g}".strip("()") for a, b in flo["multipliers"]))
+        verdict = ("no verdict: " + c["errors"].get("floquet", c["errors"].get("course", ""))
+                   if flo is None else ("stable" if flo["stable"] else "unstable")
+                   + f" (ρ = {flo['spectral_radius']:.3g})")
+        minimal = c["course_minimal_fraction"]
+        lines.append(f"| {v['label']} | {c['region_fraction']:.0%} | "
+                     f"{'—' if minimal is None else f'{minimal:.0%}'} | "
+                     f"{c['frozen_time_stable_fraction']:.0%} | {mus} | {verdict} | "
+                     f"{'—' if flo is None else ('yes' if c['verdicts_disagree'] else 'no')} |")
+    lines += ["", "Perturbations (deviation d = √(ΔX² + (ΔV/ω)²) from the unperturbed cycle; "
+              "factor per cycle from the peaks after the first cycle; return: d stays below "
+              "5 % of its peak):", "",
+              "| variant | perturbation | peak d (mm) | factor per cycle | returned after | "
+              "note |", "|---|---|---:|---:|---|---|"]
+    for v in d["variants"].values():
+        lines += _perturbation_rows(v["label"], (v["cycle"] or {}).get("perturbations", []))
+    if any((v["cycle"] or {}).get("effort_comparison") for v in d["variants"].values()):
+        lines += _effort_markdown(d)
+    lines += ["", "Parameter sensitivities of the largest real eigenvalue over the cycle (minimal "
+              "activations; CasADi AD through the kernels, derivative of the maximising "
+              "instant): the six largest elasticities (p / |max Re λ| · ∂ max Re λ / ∂p).", "",
+              "| variant | max Re λ (1/s) at t | largest elasticities |", "|---|---|---|"]
+    for v in d["variants"].values():
+        sens = v.get("sensitivity")
+        if sens is None:
+            continue
+        top = ", ".join(f"`{e['parameter']}` {e['elasticity']:+.2f}"
+                        for e in sens["largest_elasticities"])
+        note = "" if sens["differentiable"] else f" (not differentiable: {sens['note']})"
+        lines.append(f"| {v['label']} | {sens['value']:.3g} at {sens['time_s']:.3f} s | "
+                     f"{top}{note} |")
+    return lines + [""]
+
+
+def write_report(comparison, out) -> dict:
+    """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
+    d = comparison.as_dict()
+    mcr = next(v.model for v in comparison.variants if v.knee == "mcr")
+    hinge = next(v.model for v in comparison.variants if v.knee == "hinge")
+    figures = {
+        "eigenvalues": eigenvalue_figure(comparison),
+        "activations": activation_figure(comparison),
+        "geometric_functions": geometric_functions_figure([hinge, mcr]),
+        "fourbar": fourbar_figure(mcr),
+    }
+    if all(v.cycle is not None for v in comparison.variants):
+        studies = {v.label: v.cycle for v in comparison.variants}
+        figures["activation_regions"] = regions_figure(comparison)
+        figures["floquet_multipliers"] = multiplier_figure(studies)
+        figures["perturbations"] = perturbation_figure(studies)
+    if all(v.sweeps for v in comparison.variants):
+        figures["sweeps_uncertain_parameters"] = uncertain_sweeps_figure(comparison)
+    for v in comparison.variants:
+        if "force_length_extensor" in v.sweeps:
+            figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweep_map_figure(
+                v.sweeps["force_length_extensor"], f"{v.label}: extensor force-length limb widths")
+    return write_bundle(out, "compare", d, _markdown(d), figures)

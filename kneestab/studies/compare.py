@@ -1,0 +1,283 @@
+"""The paper's four-variant comparison and its research questions (Wagner & Blickhan 2003).
+
+Knee = hinge (HJ) or moving centre of rotation (MCR); flexor = monoarticular or biarticular.
+The paper reports that only MCR + biarticular has negative eigenvalues over the whole cycle.
+``compare`` evaluates all four on one trajectory, says whether that headline holds with the
+parameters in use, and if not which term of S/B breaks it where; it also answers (a) the
+influence of co-activation. ``write_report`` writes JSON, Markdown and figures.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kneestab.errors import InputError, ParameterError
+from kneestab.core.model import Model
+from kneestab.core.result import finite_range, runs
+from kneestab.core.trajectories import cycle_duration, knee_bend
+
+PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
+LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
+          ("mcr", "bi"): "MCR bi", ("hinge", "bi_geometric"): "HJ bi (geometric path)",
+          ("mcr", "bi_geometric"): "MCR bi (geometric path)"}
+TERMS = ("geometry", "force_length", "force_velocity")
+REASONS = {
+    "flexor_destabilises": "B <= 0 while S > 0 (Table 1 case 3): no flexor activation can "
+                           "stabilise",
+    "coactivation_cannot_help": "stabilising co-activation would cost more ground force than "
+                                "the extensor can add (Ge fme - Gf fmf S/B <= 0)",
+    "activation_above_one": "the stabilising activations exceed full activation",
+    "extensor_alone_unstable": "S > 0 with B <= 0 or no co-activation in force (case 4)",
+    "other": "other",
+}
+
+
+@dataclass
+class VariantComparison:
+    knee: str
+    flexor: str
+    model: Model
+    result: object
+    coactivation: dict = field(default_factory=dict)
+    sweeps: dict = field(default_factory=dict)   # name -> sweeps.SweepResult (question d)
+    cycle: object = None                         # cycle.CycleStudy: Floquet, perturbations
+    sensitivity: object = None                   # sensitivity.StabilitySensitivity
+
+    @property
+    def label(self) -> str:
+        return LABELS[(self.knee, self.flexor)]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.result.stable & self.result.feasible
+
+    @property
+    def whole_cycle(self) -> bool:
+        return bool(self.ok.all())
+
+    def positive_intervals(self) -> list[tuple[float, float]]:
+        """Spans (first, last sample time) where max Re(lambda) > 0."""
+        t = self.result.t
+        return [(float(t[a]), float(t[b])) for a, b in runs(self.result.eig[:, 0].real > 0)]
+
+    def diagnosis(self) -> dict:
+        """Why the samples that are not stable-and-feasible fail, and which term of S makes
+        S positive there (geometry, force-length or force-velocity)."""
+        r = self.result
+        bad = ~self.ok
+        reason = np.full(len(r), "", dtype=object)
+        reason[bad & (r.case == 3)] = "flexor_destabilises"
+        need = bad & (reason == "") & (r.B > 0) & (r.S > 0) & (r.Ef == 0) & ~r.stable
+        reason[need] = "coactivation_cannot_help"
+        high = bad & (reason == "") & ((r.Ee > 1) | (r.Ef > 1))
+        reason[high] = "activation_above_one"
+        reason[bad & (reason == "") & (r.case == 4)] = "extensor_alone_unstable"
+        reason[bad & (reason == "")] = "other"
+        terms = np.stack([getattr(r, f"S_{t}") for t in TERMS])
+        dominant = np.array(TERMS)[np.argmax(terms, axis=0)]
+        out = {}
+        for key in REASONS:
+            mask = reason == key
+            if mask.any():
+                out[key] = {
+                    "fraction_of_cycle": float(mask.mean()),
+                    "explanation": REASONS[key],
+                    "dominant_positive_S_term": {t: float((dominant[mask] == t).mean())
+                                                 for t in TERMS},
+                    "mean_S_terms_N_per_m": {t: float(getattr(r, f"S_{t}")[mask].mean())
+                                             for t in TERMS},
+                    "mean_B_terms_N_per_m": {t: float(getattr(r, f"B_{t}")[mask].mean())
+                                             for t in TERMS},
+                }
+        return out
+
+    def summary(self) -> dict:
+        s = self.result.summary()
+        period = cycle_duration(self.result.t)
+        positive = self.positive_intervals()
+        return {
+            "label": self.label, "knee": self.knee, "flexor": self.flexor,
+            "fraction_both_eigenvalues_negative": float((self.result.eig.real < 0).all(1).mean()),
+            "fraction_feasible": s["fraction_feasible"],
+            "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
+            "whole_cycle_stable_and_feasible": self.whole_cycle,
+            "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],
+            "Ee_range_feasible": finite_range(self.result.Ee[self.result.feasible]),
+            "Ef_range_feasible": finite_range(self.result.Ef[self.result.feasible]),
+            "fraction_activation_above_one": float(((self.result.Ee > 1)
+                                                    | (self.result.Ef > 1)).mean()),
+            "max_real_eigenvalue_per_s": s["max_real_eigenvalue"],
+            "positive_real_eigenvalue_spans_s": positive,
+            "positive_real_eigenvalue_spans_phase": [(a / period, b / period)
+                                                     for a, b in positive],
+            "fraction_case": s["fraction_case"],
+            "why_not": self.diagnosis(),
+            "coactivation": self.coactivation,
+            "sweeps": {name: _sweep_summary(r) for name, r in self.sweeps.items()},
+            "cycle": None if self.cycle is None else self.cycle.summary(),
+            "sensitivity": None if self.sensitivity is None else _sensitivity_summary(
+                self.sensitivity),
+        }
+
+
+def _sensitivity_summary(sens, n: int = 6) -> dict:
+    return {"measure": sens.measure, "value": sens.value, "time_s": sens.time,
+            "differentiable": sens.differentiable, "note": sens.note,
+            "gap_to_competitor": sens.competitor_gap,
+            "largest_elasticities": [{"parameter": k, "elasticity": e,
+                                      "derivative": sens.gradient[k]}
+                                     for k, e in sens.ranked(n)]}
+
+
+@dataclass
+class Comparison:
+    t: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    FG: np.ndarray
+    variants: list[VariantComparison]
+    checks: list[VariantComparison]  # the geometric biarticular path beside the approximation
+
+    def headline(self) -> dict:
+        whole = sorted(v.label for v in self.variants if v.whole_cycle)
+        reproduced = whole == ["MCR bi"]
+        if reproduced:
+            text = ("Reproduced: only MCR + biarticular flexor is stable with feasible "
+                    "activations over the whole cycle, as the paper reports.")
+        else:
+            best = max(self.variants, key=lambda v: v.ok.mean())
+            text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
+                    f"{', '.join(whole) if whole else 'none'} (the paper: only MCR bi). "
+                    f"The best is {best.label}, stable and feasible over "
+                    f"{best.ok.mean():.0%} of the cycle.")
+        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
+
+    def as_dict(self) -> dict:
+        return {
+            "trajectory": {"samples": int(self.X.size), "duration_s": cycle_duration(self.t),
+                           "X_range_m": [float(self.X.min()), float(self.X.max())]},
+            "headline": self.headline(),
+            "variants": {f"{v.knee}_{v.flexor}": v.summary() for v in self.variants},
+            "biarticular_approximation_check": {
+                f"{v.knee}_{v.flexor}": {
+                    **v.summary(),
+                    "flexor_length_change_m": float(np.ptp(v.result.lmf)),
+                    "max_flexor_shortening_velocity_m_per_s": float(np.abs(v.result.vmf).max()),
+                } for v in self.checks},
+        }
+
+
+def _sweep_summary(result) -> dict:
+    """Range of the stable-and-feasible fraction over a sweep, its best set, and (1-D) the
+    ranges of the swept value with the whole cycle stable and feasible."""
+    frac = result.fraction_stable_and_feasible
+    finite = np.isfinite(frac)
+    out = {"names": list(result.names), "sets": int(frac.size),
+           "impossible_sets": int((~finite).sum())}
+    if finite.any():
+        best = int(np.nanargmax(frac))
+        out.update(fraction_stable_and_feasible_range=(float(np.nanmin(frac)),
+                                                       float(np.nanmax(frac))),
+                   best={n: float(result.values[n].ravel()[best]) for n in result.names},
+                   any_whole_cycle=bool(result.whole_cycle_stable_and_feasible.any()))
+    if len(result.names) == 1:
+        out["whole_cycle_ranges"] = [list(r) for r in result.stable_ranges(result.names[0])]
+    return out
+
+
+def _models(params: dict | None, variants) -> dict:
+    params = dict(params or {})
+    models = {}
+    for knee, flexor in variants:
+        base = Model(knee, flexor)
+        mine = {k: v for k, v in params.items() if k in base.params}
+        models[(knee, flexor)] = base.with_params(**mine) if mine else base
+    unused = [k for k in params if not any(k in m.params for m in models.values())]
+    if unused:
+        raise ParameterError(f"parameters not used by any variant: {', '.join(unused)}")
+    return models
+
+
+def coactivation_study(model: Model, res, levels) -> dict:
+    """Research question (a): add co-activation c to the minimal flexor activation, with
+    the extensor re-solved from Eq. 1 so FG is still reproduced; fraction of the cycle stable
+    and feasible at each level."""
+    out = {}
+    for c in levels:
+        Ef = res.Ef + c
+        Ee = (res.FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+        r = model.evaluate(res.X, res.V, res.FG, Ee=Ee, Ef=Ef, t=res.t)
+        out[f"{c:g}"] = {"fraction_stable": float(r.stable.mean()),
+                         "fraction_stable_and_feasible": float((r.stable & r.feasible).mean()),
+                         "max_real_eigenvalue_per_s": float(np.nanmax(r.eig[:, 0].real))}
+    return out
+
+
+def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
+            coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
+            sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
+            progress=None) -> Comparison:
+    """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
+
+    Without a trajectory the default knee bend is used (``samples`` over one cycle).
+    ``params`` overrides parameters wherever a variant has them (e.g. ``m``, ``fiso_e``).
+    ``sweeps``: also research question (d), the force-length slopes and plateau width, and
+    1-D sweeps of the most uncertain assumed parameters (``kneestab.studies.sweeps``), per variant;
+    ``dynamics``: also the activation region, the Floquet multipliers of the simulated cycle
+    and its recovery from perturbations (``kneestab.studies.cycle.study``; needs ``t``), and the
+    parameter sensitivities of max Re lambda (``kneestab.studies.sensitivity``); with ``optimum``
+    also the effort of the minimal solution, the frozen-time and the Floquet optimum
+    (``kneestab.studies.optimal``, IPOPT; about 10-20 s per variant) and the Floquet optimum's
+    perturbation responses.
+    ``progress(done, total)`` is told about the sweeps and the dynamics, per variant.
+    """
+    models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
+                                               ("mcr", "bi_geometric")])
+    if X is None:
+        if V is not None or FG is not None:
+            raise InputError("give X, V and FG together (or none for the default knee bend)")
+        m = models[PAPER_VARIANTS[0]].params
+        t, X, V, FG = knee_bend(samples, m=m["m"], g=m["g"])
+    elif V is None or FG is None:
+        raise InputError("give X, V and FG together (or none for the default knee bend)")
+    X = np.asarray(X, dtype=float)
+    if t is None:
+        if dynamics:
+            raise InputError("the dynamic study (Floquet multipliers, perturbations) needs the "
+                             "time t of the trajectory; pass t or dynamics=False")
+        t = np.arange(X.size, dtype=float)
+
+    def run(key):
+        model = models[key]
+        return VariantComparison(*key, model, model.evaluate(X, V, FG, t=t))
+
+    variants = [run(key) for key in PAPER_VARIANTS]
+    for v in variants:
+        v.coactivation = coactivation_study(v.model, v.result, coactivation)
+    from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
+    steps = len(variants) * (int(sweeps) + int(dynamics))
+    done = 0
+    for v in variants:
+        if sweeps:
+            v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
+                        "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
+                        **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
+            done += 1
+            if progress:
+                progress(done, steps)
+        if dynamics:
+            from kneestab.studies import cycle
+            from kneestab.studies.sensitivity import stability_sensitivities
+            v.cycle = cycle.study(v.model, v.result, optimum=optimum)
+            v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
+            done += 1
+            if progress:
+                progress(done, steps)
+    checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
+    if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
+        for v in checks:
+            v.sweeps = {"hip_knee_ratio": sw.sweep(v.model, {"hip_knee_ratio":
+                                                            np.linspace(1.0, 3.0, 9)}, X, V, FG)}
+    first = variants[0].result
+    return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
