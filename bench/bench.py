@@ -433,12 +433,13 @@ TRIALS_SCRIPT = r"""
 import json, time
 from pathlib import Path
 from kneestab import demo
-from kneestab.data import trials
+from kneestab.data import read_trial
+from kneestab.data.c3d_file import _probe_c3d
 data = Path(demo.data_dir())
 out = {}
-for name, call in (("csv", lambda: trials.read_trial(data / "bends.csv")),
-                   ("c3d", lambda: trials.read_trial(data / "bends.c3d")),
-                   ("probe", lambda: trials._probe_c3d(data / "bends.c3d"))):
+for name, call in (("csv", lambda: read_trial(data / "bends.csv")),
+                   ("c3d", lambda: read_trial(data / "bends.c3d")),
+                   ("probe", lambda: _probe_c3d(data / "bends.c3d"))):
     call()
     best = 1e9
     for _ in range(5):

@@ -9,6 +9,7 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <variant>.tex        the analytical conditions as a LaTeX document
   legpress_*.casadi    the leg-press identification model (interpreter only)
   legpress.json        its parameters and kernel outputs
+  names.json           the vocabulary the runtime reads: variants, S/B terms, input orders
   manifest.json        SHA-256 of derivation sources and artefacts, tool versions
 """
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from . import latex, legpress
+from . import latex, legpress, names
 from .dynamics import INPUTS as DYNAMICS_INPUTS, STATE, dynamics_function, with_derivatives
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
@@ -69,7 +70,9 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) 
                     "n_out": prepare_fn.numel_out(0)},
         "sample": {"function": sample_fn.name(), "inputs": SAMPLE_INPUTS,
                    "outputs": variant.sample.output_names, "n_out": sample_fn.numel_out(0),
-                   "n_instructions": sample_fn.n_instructions()},
+                   "n_instructions": sample_fn.n_instructions(),
+                   "fields": names.sample_fields(variant.sample.output_names),
+                   "undefined_where_unsolvable": list(names.UNDEFINED_WHERE_UNSOLVABLE)},
         "c_source": f"{variant.name}.c",
         "dynamics": {"function": dynamics_fn.name(), "c_source": f"{dynamics_fn.name()}.c",
                      "state": STATE, "inputs": DYNAMICS_INPUTS},
@@ -122,6 +125,7 @@ def derive(out: Path) -> dict:
             artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
             artefacts[f"{dynamics.name()}.c"] = _c_code(dynamics.name(),
                                                         with_derivatives(dynamics))
+    artefacts["names.json"] = (json.dumps(names.vocabulary(), indent=1) + "\n").encode()
     leg_press = legpress.functions()
     artefacts[f"{legpress.NAME}.json"] = (json.dumps(
         {"kernel": legpress.NAME, **legpress.metadata(leg_press)}, indent=1) + "\n").encode()

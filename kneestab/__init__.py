@@ -10,8 +10,7 @@ perturbations), ``data`` (measured trials), ``legpress`` (identification), ``stu
 """
 from __future__ import annotations
 
-from kneestab.core import (FLEXORS, KNEES, Model, Result, activation_region, knee_bend, latex,
-                           latex_names)
+from kneestab.core import Model, Result, activation_region, knee_bend, latex, latex_names
 from kneestab.dynamics import (FloquetResult, Perturbation, cycle_floquet, floquet_multipliers,
                                perturbation_response)
 from kneestab.errors import (ArtefactError, BackendWarning, InputError, IntegrationError,
@@ -24,3 +23,12 @@ __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLE
            "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
            "ArtefactError", "BackendWarning"]
 __version__ = "0.2.0"
+
+
+def __getattr__(name: str):
+    """``KNEES``, ``FLEXORS``: the variant names, read from the generated metadata when first
+    asked for (importing kneestab reads no generated file)."""
+    if name in ("KNEES", "FLEXORS"):
+        from kneestab import core
+        return getattr(core, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -43,9 +43,10 @@ def report(progress: ProgressFn | None, done: int, total: int, message: str,
 
 
 def print_progress(done: int, total: int, message: str = "", file=None) -> None:
-    """A text progress line on stderr, rewritten in place: ``[4/10] message``; the line
+    """A text progress line on stderr, rewritten in place: ``message 4/10 (40%)``; the line
     ends when ``done == total``."""
     file = sys.stderr if file is None else file
-    count = f"[{done}/{total}] " if total else f"[{done}] "
+    count = f"{done}/{total} ({100.0 * done / total:.0f}%)" if total else f"{done}"
     end = "\n" if total and done >= total else ""
-    print(f"\r{count}{message}", end=end, file=file, flush=True)
+    clear = "\x1b[K" if getattr(file, "isatty", lambda: False)() else ""
+    print(f"\r{message} {count}{clear}".replace("\r ", "\r"), end=end, file=file, flush=True)

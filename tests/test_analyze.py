@@ -14,7 +14,7 @@ from kneestab.demo import synthetic
 from kneestab.report.analysis import markdown, write_report
 from kneestab.studies.analysis import analyze
 from kneestab.data.processing import mvc_amplitude
-from kneestab.data.trials import write_csv, write_emg_csv
+from kneestab.data import write_csv, write_emg_csv
 
 
 @pytest.fixture(scope="module")

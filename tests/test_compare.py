@@ -12,7 +12,7 @@ import kneestab
 from kneestab import InputError, ParameterError
 from kneestab.report.compare import markdown, write_report
 from kneestab.studies.compare import PAPER_VARIANTS, compare
-from kneestab.core.region import activation_region
+from kneestab.core import activation_region
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from kneestab import demo
-from kneestab.data.trials import read_trial
+from kneestab.data import read_trial
 
 SUBCOMMANDS = ["build", "params", "demo", "compare", "analyze", "fit", "simulate-legpress",
                "derive"]

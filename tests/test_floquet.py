@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import expm
 
 from kneestab import InputError
-from kneestab import floquet_multipliers
+from kneestab.dynamics import floquet_multipliers
 from kneestab.errors import IntegrationError
 
 

@@ -25,10 +25,10 @@ import kneestab
 from kneestab import cli
 from kneestab.data import paramfile
 from kneestab.data import processing
-from kneestab.data import trials
 from kneestab.errors import KneestabError
 from kneestab.errors import IntegrationError
-from kneestab.data.trials import KneeBendTrial, LegPressTrial
+from kneestab.data import (KneeBendTrial, LegPressTrial, read_trial, write_csv,
+                           write_knee_bend_c3d, write_leg_press_c3d)
 
 #: an overflow or invalid operation on the way to a result is a bug even when it is caught
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -509,10 +509,10 @@ def _sources() -> dict[str, bytes]:
     if not SOURCES:
         with tempfile.TemporaryDirectory() as tmp:
             tmp = Path(tmp)
-            files = {"bend.csv": trials.write_csv(_knee_bend(), tmp / "bend.csv"),
-                     "press.csv": trials.write_csv(_leg_press(), tmp / "press.csv"),
-                     "bend.c3d": trials.write_knee_bend_c3d(_knee_bend(), tmp / "bend.c3d"),
-                     "press.c3d": trials.write_leg_press_c3d(_leg_press(), tmp / "press.c3d")}
+            files = {"bend.csv": write_csv(_knee_bend(), tmp / "bend.csv"),
+                     "press.csv": write_csv(_leg_press(), tmp / "press.csv"),
+                     "bend.c3d": write_knee_bend_c3d(_knee_bend(), tmp / "bend.c3d"),
+                     "press.c3d": write_leg_press_c3d(_leg_press(), tmp / "press.c3d")}
             SOURCES.update({k: Path(p).read_bytes() for k, p in files.items()})
     return SOURCES
 
@@ -557,7 +557,7 @@ def _read(name, data, suffix=None, **options):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / (f"trial{suffix}" if suffix else name)
         path.write_bytes(data)
-        return run(f"read_trial {Path(name).suffix}", lambda: trials.read_trial(path, **options))
+        return run(f"read_trial {Path(name).suffix}", lambda: read_trial(path, **options))
 
 
 @fuzz(1500)

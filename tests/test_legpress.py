@@ -14,7 +14,7 @@ import kneestab.report
 from kneestab import InputError, ParameterError, RangeError, legpress
 from kneestab.legpress import fit_legpress, simulate_legpress
 from kneestab.errors import LegPressFitWarning
-from kneestab.data.trials import LegPressTrial
+from kneestab.data import LegPressTrial
 
 TRUTH = {"fiso_e": 18000.0, "vmax_e": 0.8, "pmax_e": 1825.0, "activation_rate": 7.0}
 INCLINATION = math.pi / 4

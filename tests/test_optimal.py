@@ -12,7 +12,7 @@ from kneestab import InputError, KneestabError
 from kneestab.studies import optimal
 from kneestab.studies.optimal import effort, effort_comparison, floquet_optimum, frozen_time_closed_form, frozen_time_optimum, knot_matrix
 from kneestab.errors import InfeasibleError, OptimisationError
-from kneestab.core.region import activation_region
+from kneestab.core import activation_region
 from kneestab.dynamics import Activations, cycle_floquet
 
 SAMPLES = 120
@@ -146,16 +146,18 @@ def test_non_convergence_is_reported_not_presented(model, small_bend):
 def test_progress_callback(model, small_bend, capsys):
     calls = []
     sol = frozen_time_optimum(model, *small_bend, start=0.5, verify=False,
-                              progress=lambda i, f, v: calls.append((i, f, v)))
+                              progress=lambda d, t, m: calls.append((d, t, m)))
     assert [c[0] for c in calls] == list(range(sol.iterations + 1))
-    assert all(math.isfinite(f) and v >= 0 for _, f, v in calls)
-    assert calls[-1][1] == pytest.approx(sol.effort, rel=1e-8)
-    assert calls[-1][2] < 1e-6
+    assert all(t == 3000 and m.startswith(f"IPOPT iteration {d}: J = ") for d, t, m in calls)
+    assert [h[0] for h in sol.history] == [c[0] for c in calls]
+    assert all(math.isfinite(f) and v >= 0 for _, f, v in sol.history)
+    assert sol.history[-1][1] == pytest.approx(sol.effort, rel=1e-8)
+    assert sol.history[-1][2] < 1e-6
     frozen_time_optimum(model, *small_bend, verify=False, progress=True)
     err = capsys.readouterr().err
-    assert "optimal: iteration 0, J = " in err and err.endswith("\n")
+    assert "IPOPT iteration 0: J = " in err and err.endswith("\n")
 
-    def broken(i, f, v):
+    def broken(d, t, m):
         raise ZeroDivisionError("progress bug")
     with pytest.raises(ZeroDivisionError, match="progress bug"):
         frozen_time_optimum(model, *small_bend, verify=False, progress=broken)
@@ -171,7 +173,7 @@ def test_knot_activations_are_the_simulation_splines(model, default_bend, rng):
     K = 7
     P = knot_matrix(t.size, K)
     w = ca.MX.sym("w", K)
-    act = optimal._KnotActivations(t, p, q, P, w)
+    act = optimal.floquet.KnotActivations(t, p, q, P, w)
     time_ = ca.MX.sym("t")
     F = ca.Function("F", [time_, w], act.at(time_))
     wv = rng.uniform(0.0, 0.09, K)
@@ -194,10 +196,10 @@ def test_knot_activations_are_the_simulation_splines(model, default_bend, rng):
 def test_nlp_monodromy_matches_cycle_floquet_and_finite_differences(model, default_bend,
                                                                      rng):
     t, X, V, FG = default_bend
-    cyc = optimal._cycle(model, t, X, V, FG)
+    cyc = optimal.problem.cycle_problem(model, t, X, V, FG)
     K = 6
     P = knot_matrix(t.size, K)
-    Fphi, Fjury, _ = optimal._monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
+    Fphi, Fjury, _ = optimal.floquet.monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
     wv = 0.05 + rng.uniform(-0.01, 0.01, K)
     phi = np.asarray(Fphi(wv), dtype=float).reshape(2, 2, order="F")
     Ef = P @ wv

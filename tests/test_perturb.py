@@ -8,7 +8,7 @@ import pytest
 import kneestab
 from kneestab import InputError
 from kneestab.studies.cycle import reproducing_course, study
-from kneestab.dynamics.perturb import Perturbation, Response, perturbation_response
+from kneestab.dynamics import Perturbation, Response, perturbation_response
 from kneestab.dynamics import cycle_floquet
 from kneestab.errors import NoCycleError
 

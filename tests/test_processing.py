@@ -13,7 +13,7 @@ from kneestab.data.processing import (best_interval, cycle_features, derivatives
                                  emg_envelope, force_consistency, knee_bend_kinematics,
                                  lowpass, mean_sd, mvc_amplitude, normalise_emg, percent_mvc,
                                  resample, sampling_rate)
-from kneestab.data.trials import KneeBendTrial
+from kneestab.data import KneeBendTrial
 
 RATE = 1000.0
 

@@ -11,6 +11,7 @@ import pytest
 
 import kneestab
 from kneestab.studies import sweeps
+from kneestab._progress import print_progress
 from kneestab.report import save_figure, sweep_map_figure
 
 
@@ -238,15 +239,16 @@ def test_progress_calls(hinge, bend):
     sweeps.sweep(hinge, {"kuf": np.linspace(0.03, 0.05, 25), "kof": [0.4, 0.43, 0.46, 0.5,
                                                                       0.55, 0.6, 0.65, 0.7, 0.75,
                                                                       0.8, 0.85]},
-                 X, V, FG, progress=lambda d, t: calls.append((d, t)))
+                 X, V, FG, progress=lambda d, t, m: calls.append((d, t, m)))
     total = 25 * 11
-    assert 1 <= len(calls) <= 101 and calls[-1] == (total, total)
-    assert all(t == total for _, t in calls)
-    assert [d for d, _ in calls] == sorted({d for d, _ in calls})
+    assert 1 <= len(calls) <= 101 and calls[-1][:2] == (total, total)
+    assert all(t == total and m == "parameter sets evaluated" for _, t, m in calls)
+    assert [d for d, _, _ in calls] == sorted({d for d, _, _ in calls})
     buf = io.StringIO()
-    sweeps.print_progress(50, 200, file=buf)
-    sweeps.print_progress(200, 200, file=buf)
-    assert "50/200 (25%)" in buf.getvalue() and buf.getvalue().endswith("200/200 (100%)\n")
+    print_progress(50, 200, "sweep", file=buf)
+    print_progress(200, 200, "sweep", file=buf)
+    assert "sweep 50/200 (25%)" in buf.getvalue()
+    assert buf.getvalue().endswith("sweep 200/200 (100%)\n")
 
 
 def test_figures_write_png(hinge, bend, tmp_path):

@@ -12,9 +12,6 @@ from kneestab.kernels import artefacts, backend_for, threads_for
 from kneestab.errors import InputError, KernelError, ParameterError, RangeError
 from kneestab.core.result import Result
 
-KNEES = ("hinge", "mcr")
-#: "bi" is the paper's biarticular approximation; "bi_geometric" the path it approximates
-FLEXORS = ("mono", "bi", "bi_geometric")
 #: |X(q) - X| / X_max accepted after the in-kernel Newton inversion, times max(1, X_max/X).
 #: Newton converges to a few ulp (the tests check it), but X(q) is rounded to ~eps*(lo+lu)
 #: whatever X is (so not in metres: a 10 km leg rounds to ~1e-12 m), and the knee angle taken
@@ -23,9 +20,6 @@ NEWTON_TOLERANCE = 1e-12
 #: a NaN of the geometry within this fraction of the range's width from one of its ends is
 #: the degenerate end itself (e.g. the fully folded hinge knee), reported as a RangeError
 RANGE_END_MARGIN = 1e-6
-#: the fields that are NaN where no activation reproduces FG (``solvable`` False)
-_UNDEFINED_WHERE_UNSOLVABLE = frozenset({"Ee", "Ef", "a1", "a2", "FG_model", "eig1_re",
-                                         "eig1_im", "eig2_re", "eig2_im"})
 
 
 @dataclass(frozen=True)
@@ -48,10 +42,19 @@ def _variant_info(meta: dict) -> dict[str, ParameterInfo]:
     return _INFO[meta["variant"]]
 
 
+def __getattr__(name: str):
+    """``KNEES`` and ``FLEXORS``, from the generated vocabulary on first use ("bi" is the
+    paper's biarticular approximation, "bi_geometric" the path it approximates)."""
+    if name in ("KNEES", "FLEXORS"):
+        return tuple(artefacts().names[name.lower()])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def variant_metadata(knee: str, flexor: str) -> dict:
     """The generated metadata of one variant (parameters, kernels, outputs, LaTeX)."""
-    known_name(knee, KNEES, "knee")
-    known_name(flexor, FLEXORS, "flexor")
+    names = artefacts().names
+    known_name(knee, names["knees"], "knee")
+    known_name(flexor, names["flexors"], "flexor")
     return artefacts().variants[f"{knee}_{flexor}"]
 
 
@@ -133,7 +136,9 @@ class Model:
                                         prep["n_out"], 1)
         out = out[:, 0]
         n_derived = len(prep["derived"])
-        checks = out[n_derived + 2:]
+        # the prepare layout: derived quantities, the range ends (X_min, X_max), the checks
+        n_range = len(prep["range"])
+        checks = out[n_derived + n_range:]
         for value, check in zip(checks, prep["constraints"]):
             if not (value > 0 if check["strict"] else value >= 0):
                 values = ", ".join(f"{n}={self._values[n]:g}" for n in check["parameters"])
@@ -232,9 +237,11 @@ class Model:
             raise InputError(f"t must increase strictly; t[{i}]={data['t'][i]:g} is followed "
                              f"by t[{i + 1}]={data['t'][i + 1]:g}")
         zero = np.zeros(1)  # broadcast by the batch loop: no array of zeros
-        fields = [data["X"], data["V"], data["FG"], data.get("Ee", zero), data.get("Ef", zero),
-                  np.ones(1) if prescribed else zero]
         meta = self._meta["sample"]
+        given = {"X": data["X"], "V": data["V"], "FG": data["FG"],
+                 "Ee_in": data.get("Ee", zero), "Ef_in": data.get("Ef", zero),
+                 "prescribed": np.ones(1) if prescribed else zero}
+        fields = [given[name] for name in meta["inputs"]]   # in the kernel's input order
         out, nonfinite = self._kernels.run(meta["function"], fields, n,
                                                 [self._vector, self._derived], meta["n_out"],
                                                 threads_for(n))
@@ -279,9 +286,10 @@ class Model:
         if nonfinite == 0:
             return
         undefined_ok = fields["solvable"] == 0
+        undefined = self._meta["sample"]["undefined_where_unsolvable"]
         for name, values in fields.items():
             bad = np.isnan(values)
-            if name in _UNDEFINED_WHERE_UNSOLVABLE:
+            if name in undefined:
                 bad &= ~undefined_ok
             if bad.any():
                 i = int(np.argmax(bad))

@@ -3,45 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-#: field -> (unit, meaning); every field is an array of length N
-FIELDS = {
-    "knee_coordinate": ("rad", "knee coordinate q from the in-kernel Newton inversion of X(q) "
-                               "(hinge: patella angle beta)"),
-    "knee_angle": ("rad", "knee angle alpha (pi = straight)"),
-    "flexion": ("rad", "knee flexion pi - alpha"),
-    "newton_residual": ("m", "X(q) - X after the inversion"),
-    "Ge": ("1", "extensor geometric function -dl_e/dX (Eq. 3)"),
-    "Gf": ("1", "flexor geometric function dl_f/dX (Eq. 4)"),
-    "dGe_dX": ("1/m", "dGe/dX (Eq. 5)"),
-    "dGf_dX": ("1/m", "dGf/dX (Eq. 5)"),
-    "lme": ("m", "extensor muscle length"),
-    "lmf": ("m", "flexor muscle length"),
-    "vme": ("m/s", "extensor shortening velocity Ge*V"),
-    "vmf": ("m/s", "flexor shortening velocity"),
-    "fle": ("1", "extensor force-length factor (Eq. 8)"),
-    "flf": ("1", "flexor force-length factor (Eq. 8)"),
-    "fHe": ("N", "extensor force-velocity force (Eq. 6-7)"),
-    "fHf": ("N", "flexor force-velocity force (Eq. 6-7)"),
-    "fme": ("N", "maximal extensor force fl*fH (Eq. 9)"),
-    "fmf": ("N", "maximal flexor force fl*fH (Eq. 9)"),
-    "S": ("N/m", "d(Ge*fme)/dX"),
-    "B": ("N/m", "d(Gf*fmf)/dX"),
-    **{f"{n}_{t}": ("N/m", f"{t.replace('_', '-')} term of {n}: {n} = geometry + "
-                             "force_length + force_velocity")
-       for n in ("S", "B") for t in ("geometry", "force_length", "force_velocity")},
-    "case": ("", "Table 1 case 1..4"),
-    "Ee": ("1", "extensor activation used"),
-    "Ef": ("1", "flexor activation used"),
-    "a1": ("1/s", "dVdot/dV (Eq. 11)"),
-    "a2": ("1/s^2", "dVdot/dX (Eq. 11)"),
-    "solvable": ("", "some finite activation reproduces FG (extensor force > 0)"),
-    "feasible": ("", "activations in [0, 1] and (minimal mode) the Eq. 14 margin met"),
-    "stable": ("", "a1 < 0 and a2 < 0 (Eq. 13)"),
-    "FG_model": ("N", "Ge*Ee*fme - Gf*Ef*fmf (Eq. 1)"),
-}
-_INTEGER, _BOOLEAN = {"case"}, {"solvable", "feasible", "stable"}
-
-
 class Result:
     """Fields are attributes: ``res.Ge``, ``res.S``, ``res.eig`` (N, 2) complex, ...
 
@@ -58,12 +19,18 @@ class Result:
         self._raw = fields            # float rows of the kernel output, converted on first use
         self._fields: dict = {}
 
+    @property
+    def fields(self) -> dict:
+        """field -> {unit, meaning, kind} of every output (the generated metadata)."""
+        return self.model.metadata["sample"]["fields"]
+
     def _field(self, name):
         if name not in self._fields:
             values = self._raw[name]
-            if name in _INTEGER:
+            kind = self.fields[name]["kind"]
+            if kind == "integer":
                 values = values.astype(np.int64)
-            elif name in _BOOLEAN:
+            elif kind == "boolean":
                 values = values != 0
             self._fields[name] = values
         return self._fields[name]

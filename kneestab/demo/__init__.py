@@ -30,9 +30,9 @@ def make_subject(out) -> dict[str, Path]:
     """Write the demo subject's files into ``out`` (deterministic: fixed seeds)."""
     from kneestab import legpress
     from kneestab.demo import synthetic
-    from kneestab.core.model import Model
+    from kneestab.core import Model
     from kneestab.data.paramfile import write_params
-    from kneestab.data.trials import write_csv, write_emg_csv, write_knee_bend_c3d, write_leg_press_c3d
+    from kneestab.data import write_csv, write_emg_csv, write_knee_bend_c3d, write_leg_press_c3d
 
     out = Path(out)
     paths = {}
@@ -64,10 +64,10 @@ def run(out, *, samples: int = 400, progress=print) -> dict:
     from kneestab.report import write_analysis_report, write_comparison_report, write_fit_report
     from kneestab.studies.analysis import analyze
     from kneestab.studies.compare import compare
-    from kneestab.core.model import Model
+    from kneestab.core import Model
     from kneestab.data.paramfile import read_params
     from kneestab.data.processing import mvc_amplitude
-    from kneestab.data.trials import read_emg_csv, read_trial
+    from kneestab.data import read_emg_csv, read_trial
 
     data, out = data_dir(), Path(out)
     subject, _ = read_params(data / "subject.toml")

@@ -15,8 +15,8 @@ import numpy as np
 
 from kneestab.errors import InputError
 from kneestab.data.processing import lowpass
-from kneestab.core.trajectories import knee_bend
-from kneestab.data.trials import EmgRecording, KneeBendTrial
+from kneestab.core import knee_bend
+from kneestab.data import EmgRecording, KneeBendTrial
 
 #: mean rectified amplitude of a Gaussian carrier of unit standard deviation: sqrt(2/pi)
 RECTIFIED_MEAN = np.sqrt(2 / np.pi)

@@ -48,7 +48,9 @@ def equation_of_motion(model, x, time, activations: Activations, F_ext=0.0, *,
         prep = model.metadata["prepare"]
         p, d = params, load_function(prep["function"])(params)[:len(prep["derived"])]
     Ee_t, Ef_t = activations.at(time, Ee, Ef)
-    return f(x, ca.vertcat(Ee_t, Ef_t, F_ext), p, d)
+    given = {"Ee": Ee_t, "Ef": Ef_t, "F_ext": F_ext}
+    inputs = ca.vertcat(*[given[n] for n in model.metadata["dynamics"]["inputs"]])
+    return f(x, inputs, p, d)
 
 
 class Segments:

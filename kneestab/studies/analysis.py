@@ -18,7 +18,7 @@ from kneestab.errors import InputError
 from kneestab.data.processing import (CUTOFF_EMG, CUTOFF_FORCE, CUTOFF_MARKERS, Kinematics, detect_cycles,
                          emg_envelope, knee_bend_kinematics, mean_sd, normalise_emg,
                          sampling_rate)
-from kneestab.core.result import Result
+from kneestab.core import Result
 
 #: fewer feasible samples than this fraction make the EMG comparison a warning
 LOW_FEASIBLE = 0.5

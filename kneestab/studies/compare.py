@@ -12,16 +12,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneestab._progress import report
+from kneestab.kernels import artefacts
 from kneestab.errors import InputError, ParameterError
-from kneestab.core.model import Model
-from kneestab.core.result import finite_range, runs
-from kneestab.core.trajectories import cycle_duration, knee_bend
+from kneestab.core import Model, extensor_for_flexor
+from kneestab.core import finite_range, runs
+from kneestab.core import cycle_duration, knee_bend
 
 PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
 LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
           ("mcr", "bi"): "MCR bi", ("hinge", "bi_geometric"): "HJ bi (geometric path)",
           ("mcr", "bi_geometric"): "MCR bi (geometric path)"}
-TERMS = ("geometry", "force_length", "force_velocity")
 REASONS = {
     "flexor_destabilises": "B <= 0 while S > 0 (Table 1 case 3): no flexor activation can "
                            "stabilise",
@@ -74,8 +75,9 @@ class VariantComparison:
         reason[high] = "activation_above_one"
         reason[bad & (reason == "") & (r.case == 4)] = "extensor_alone_unstable"
         reason[bad & (reason == "")] = "other"
-        terms = np.stack([getattr(r, f"S_{t}") for t in TERMS])
-        dominant = np.array(TERMS)[np.argmax(terms, axis=0)]
+        parts = artefacts().names["terms"]   # S = geometry + force_length + force_velocity
+        terms = np.stack([getattr(r, f"S_{t}") for t in parts])
+        dominant = np.array(parts)[np.argmax(terms, axis=0)]
         out = {}
         for key in REASONS:
             mask = reason == key
@@ -84,11 +86,11 @@ class VariantComparison:
                     "fraction_of_cycle": float(mask.mean()),
                     "explanation": REASONS[key],
                     "dominant_positive_S_term": {t: float((dominant[mask] == t).mean())
-                                                 for t in TERMS},
+                                                 for t in parts},
                     "mean_S_terms_N_per_m": {t: float(getattr(r, f"S_{t}")[mask].mean())
-                                             for t in TERMS},
+                                             for t in parts},
                     "mean_B_terms_N_per_m": {t: float(getattr(r, f"B_{t}")[mask].mean())
-                                             for t in TERMS},
+                                             for t in parts},
                 }
         return out
 
@@ -203,10 +205,10 @@ def coactivation_study(model: Model, res, levels) -> dict:
     """Research question (a): add co-activation c to the minimal flexor activation, with
     the extensor re-solved from Eq. 1 so FG is still reproduced; fraction of the cycle stable
     and feasible at each level."""
-    out = {}
+    out, eq1 = {}, extensor_for_flexor(res)
     for c in levels:
         Ef = res.Ef + c
-        Ee = (res.FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+        Ee = eq1.extensor(Ef)
         r = model.evaluate(res.X, res.V, res.FG, Ee=Ee, Ef=Ef, t=res.t)
         out[f"{c:g}"] = {"fraction_stable": float(r.stable.mean()),
                          "fraction_stable_and_feasible": float((r.stable & r.feasible).mean()),
@@ -230,7 +232,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     also the effort of the minimal solution, the frozen-time and the Floquet optimum
     (``kneestab.studies.optimal``, IPOPT; about 10-20 s per variant) and the Floquet optimum's
     perturbation responses.
-    ``progress(done, total)`` is told about the sweeps and the dynamics, per variant.
+    ``progress(done, total, message)`` is told about the sweeps and the dynamics, per variant.
     """
     models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
                                                ("mcr", "bi_geometric")])
@@ -264,16 +266,15 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
                         "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
                         **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
             done += 1
-            if progress:
-                progress(done, steps)
+            report(progress, done, steps, f"{v.label}: sweeps")
         if dynamics:
             from kneestab.studies import cycle
             from kneestab.studies.sensitivity import stability_sensitivities
             v.cycle = cycle.study(v.model, v.result, optimum=optimum)
             v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
             done += 1
-            if progress:
-                progress(done, steps)
+            report(progress, done, steps, f"{v.label}: Floquet, perturbations"
+                   + (", optimum" if optimum else "") + ", sensitivities")
     checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
     if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
         for v in checks:

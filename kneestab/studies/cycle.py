@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kneestab.errors import InputError, KneestabError
-from kneestab.dynamics.perturb import Perturbation, Response, perturbation_response
-from kneestab.core.region import activation_region
+from kneestab.dynamics import Perturbation, Response, perturbation_response
+from kneestab.core import activation_region, extensor_for_flexor
 from kneestab.dynamics import CycleFloquet, cycle_floquet
 
 #: small perturbations (the linear regime of the default knee bend; see README: a few mm
@@ -39,18 +39,16 @@ class Course:
 def reproducing_course(res) -> Course:
     """The minimal solution made a valid activation course (module docstring); raises
     ``InputError`` where no activations in [0, 1] reproduce FG."""
-    ge, gf, FG = res.Ge * res.fme, res.Gf * res.fmf, res.FG
-    with np.errstate(divide="ignore", invalid="ignore"):
-        low = np.maximum(0.0, -FG / gf)
-        high = np.minimum(1.0, (ge - FG) / gf)
-    bad = ~((ge > 0) & (gf > 0) & (low <= high))
+    eq1 = extensor_for_flexor(res)
+    bad = ~eq1.reproducible()
     if bad.any():
         i = int(np.argmax(bad))
-        raise InputError(f"no activations in [0, 1] reproduce FG = {FG[i]:.4g} N at sample {i} "
-                         f"(X = {res.X[i]:.4g} m) in {bad.mean():.0%} of the cycle")
+        raise InputError(f"no activations in [0, 1] reproduce FG = {res.FG[i]:.4g} N at sample "
+                         f"{i} (X = {res.X[i]:.4g} m) in {bad.mean():.0%} of the cycle")
+    low, high = eq1.interval()
     wanted = np.where(np.isfinite(res.Ef), res.Ef, low)
     Ef = np.clip(wanted, low, high)
-    Ee = np.clip((FG + gf * Ef) / ge, 0.0, 1.0)  # clip: rounding at the interval's ends
+    Ee = np.clip(eq1.extensor(Ef), 0.0, 1.0)  # clip: rounding at the interval's ends
     return Course(Ee, Ef, res.feasible & (Ef == res.Ef))
 
 

@@ -20,8 +20,6 @@ plateau_sweep
     1-D sweep of the force-length plateau width ``dlopt``.
 uncertain_parameter_sweeps
     1-D sweeps of the most uncertain assumed parameters around their current values.
-print_progress
-    A text progress printer (stderr) to pass as ``progress=``.
 
 Examples
 --------
@@ -41,18 +39,18 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 import time
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from kneestab._progress import ProgressFn, report
 from kneestab.errors import InputError, ParameterError, RangeError
 from kneestab._files import jsonable
-from kneestab.core.result import runs
+from kneestab.core import runs
 
 __all__ = ["SweepResult", "sweep", "force_length_sweep", "plateau_sweep", "limb_widths",
-           "uncertain_parameter_sweeps", "print_progress", "METRICS",
+           "uncertain_parameter_sweeps", "METRICS",
            "UNCERTAIN"]
 
 #: per-set quantities of a ``SweepResult`` (arrays shaped like the grid) -> meaning
@@ -71,26 +69,6 @@ _SET_ERRORS = (ParameterError, RangeError)
 #: at most this many calls of ``progress``
 _PROGRESS_CALLS = 100
 
-ProgressFn = Callable[[int, int], None]
-
-
-def print_progress(done: int, total: int, file=None, label: str = "sweep") -> None:
-    """Default text progress printer for ``progress=``: ``sweep 4000/10000 (40%)`` on one
-    line of stderr, rewritten in place, ending the line when ``done == total``.
-
-    Parameters
-    ----------
-    done, total : int
-        Parameter sets evaluated so far, and in all.
-    file : file-like, optional
-        Where to write (default ``sys.stderr``).
-    label : str
-        What is counted (default "sweep").
-    """
-    file = sys.stderr if file is None else file
-    pct = 100.0 * done / total if total else 100.0
-    end = "\n" if done >= total else ""
-    print(f"\r{label} {done}/{total} ({pct:.0f}%)", end=end, file=file, flush=True)
 
 
 class SweepResult:
@@ -272,7 +250,7 @@ def _evaluate_sets(model, sets: Sequence[Mapping[str, float]], X, V, FG,
             out["max_real_eigenvalue"][i] = finite.max() if finite.size else np.nan
         done = i + 1
         if progress is not None and (done % step == 0 or done == total):
-            progress(done, total)
+            report(progress, done, total, "parameter sets evaluated")
     return out, errors
 
 
@@ -302,8 +280,9 @@ def sweep(model, changes: Mapping[str, Sequence[float]] | Sequence[Mapping[str, 
         model's values.
     X, V, FG : array-like
         The trajectory (see ``Model.evaluate``).
-    progress : callable(done, total), optional
-        Called at most about 100 times; ``print_progress`` prints to stderr.
+    progress : callable(done, total, message), optional
+        ``progress(done, total, message)``, called at most about 100 times
+        (``kneestab._progress.print_progress`` prints a line on stderr).
 
     Returns
     -------
@@ -395,7 +374,7 @@ def force_length_sweep(model, X, V, FG, factors=np.linspace(0.5, 2.0, 7), muscle
         Extensor, flexor, or both with the same factors.
     descending_factors : array-like, optional
         Descending-limb width factors (default: ``factors``).
-    progress : callable(done, total), optional
+    progress : callable(done, total, message), optional
 
     Returns
     -------
@@ -448,7 +427,7 @@ def plateau_sweep(model, X, V, FG, factors=np.linspace(0.25, 3.0, 12), muscle: s
         ``"slopes"`` (default): ``lmin`` and ``lmax`` move with the plateau's ends so the limb
         widths, hence the slopes (1/width), stay; only the plateau changes. ``"corners"``:
         ``lmin`` and ``lmax`` stay, so a wider plateau also steepens both limbs.
-    progress : callable(done, total), optional
+    progress : callable(done, total, message), optional
 
     Returns
     -------

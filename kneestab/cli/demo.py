@@ -1,0 +1,26 @@
+"""kneestab demo: the whole method on the shipped synthetic subject (fit -> analyze ->
+compare)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    parser.add_argument("--samples", type=int, default=400,
+                        help="samples over one default knee bend in the comparison")
+
+
+def say(done: int, total: int, message: str) -> None:
+    """The demo's progress: each message on its own line of stdout."""
+    print(message, flush=True)
+
+
+def run(args) -> int:
+    from kneestab import demo
+
+    print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
+    demo.run(args.out, samples=args.samples, progress=say)
+    print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "
+          f"{Path(args.out) / 'compare'}")
+    return 0

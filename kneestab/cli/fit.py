@@ -1,0 +1,44 @@
+"""kneestab fit: identify the extensor's muscle parameters and activation rate from leg-press
+trials (exit status 3 if the fit did not converge)."""
+from __future__ import annotations
+
+import sys
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("trials", nargs="+", help="leg-press trials (.csv or .c3d)")
+    parser.add_argument("--params", help="parameter file with the subject's hinge geometry "
+                        "(lo, lu, ko, ku, r) and optional starting values")
+    parser.add_argument("--out", default="out/fit", help="output folder (default out/fit)")
+    parser.add_argument("--max-iterations", type=int, default=100,
+                        help="bound on the optimiser's evaluations (default 100)")
+
+
+def run(args) -> int:
+    from kneestab import legpress
+    from kneestab.data import LegPressTrial, read_params, read_trial
+    from kneestab.errors import InputError
+    from kneestab.report.legpress import write_report
+
+    params = read_params(args.params)[0] if args.params else {}
+    names = set(legpress.parameter_info())
+    fitted = legpress.fitted_names()
+    start = {k: v for k, v in params.items() if k in fitted}
+    fixed = {k: v for k, v in params.items() if k in names and k not in fitted
+             and k not in ("load_mass", "inclination", "initial_activation")}
+    trials = []
+    for path in args.trials:
+        trial = read_trial(path)
+        if not isinstance(trial, LegPressTrial):
+            raise InputError(f"{path} is not a leg-press trial (columns time, leg_extension, "
+                             "force; metadata load_mass, inclination_deg, kind)")
+        trials.append(trial)
+    print(f"fitting {', '.join(fitted)} to {len(trials)} trial(s) ...", file=sys.stderr,
+          flush=True)
+    fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
+                                max_iterations=args.max_iterations, verbose=True)
+    geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
+    paths = write_report(fit, args.out, geometry)
+    print(fit.summary())
+    print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0 if fit.converged else 3
