@@ -18,8 +18,9 @@ install: $(STAMP)
 build: install            ## compile the generated kernels into the per-user cache
 	$(PY) -m kneestab build
 
-test: build               ## all tests (includes the generated/ <-> derivations/ sync check)
-	$(PY) -m pytest
+test: build               ## lint, then all tests on every core (includes the generated/ <-> derivations/ sync check)
+	$(PY) -m ruff check .
+	$(PY) -m pytest -n auto
 
 demo: build               ## the whole method on the shipped synthetic subject: fit -> analyze -> compare
 	$(PY) -m kneestab demo --out $(OUT)/demo

@@ -44,12 +44,12 @@ REPO = BENCH.parent
 sys.path.insert(0, str(BENCH))
 sys.path.insert(1, str(REPO))  # derivations/ (the lambdify contender)
 
+import handwritten_numpy as hn  # noqa: E402
+import plain_c  # noqa: E402
+
 import kneestab  # noqa: E402
 from kneestab import kernels as ks_backend  # noqa: E402
 from kneestab._files import atomic_write_text  # noqa: E402
-
-import handwritten_numpy as hn  # noqa: E402
-import plain_c  # noqa: E402
 
 SIZES = [10**3, 10**5, 10**6]
 REPEATS = {10**3: 5, 10**5: 5, 10**6: 5}
@@ -550,7 +550,7 @@ def _met(ok: bool) -> str:
 
 def report(contenders, best, memory, derive, cold, warm, sweep, simulation, build, trial_io,
            elapsed) -> str:
-    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     threads = {n: ks_backend.threads_for(n) for n in SIZES}
     lines = [
         "# kneestab benchmark (`make bench`)", "",

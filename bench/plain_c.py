@@ -12,9 +12,8 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 import handwritten_numpy as hn
+import numpy as np
 
 SOURCE = Path(__file__).resolve().with_name("plain_c.c")
 CFLAGS = ["-O2", "-fPIC", "-shared"]

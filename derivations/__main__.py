@@ -27,7 +27,8 @@ import casadi as ca
 import sympy as sp
 
 from . import latex, legpress, names
-from .dynamics import INPUTS as DYNAMICS_INPUTS, STATE, dynamics_function, with_derivatives
+from .dynamics import INPUTS as DYNAMICS_INPUTS
+from .dynamics import STATE, dynamics_function, with_derivatives
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
 

@@ -6,7 +6,6 @@ benchmark: the very same SymPy expressions, the same Newton inversion, CSE per s
 from __future__ import annotations
 
 import functools
-from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -104,7 +103,7 @@ def _mp_nan():
     return mpmath.mpf("nan")
 
 
-@lru_cache(maxsize=None)
+@functools.cache
 def lambdified(variant_key: tuple[str, str], kernel: str, module: str = "numpy",
                cse: bool = True) -> Lambdified:
     from .variant import Variant
@@ -165,7 +164,7 @@ class ProgramFunction:
         return self._fn(*_flat_inputs(self.program, groups))
 
 
-@lru_cache(maxsize=None)
+@functools.cache
 def program_function(variant_key: tuple[str, str], kernel: str, module: str = "mpmath"):
     from .variant import Variant
     return ProgramFunction(getattr(Variant(*variant_key), kernel), module)

@@ -11,11 +11,24 @@ perturbations), ``data`` (measured trials), ``legpress`` (identification), ``stu
 from __future__ import annotations
 
 from kneestab.core import Model, Result, activation_region, knee_bend, latex, latex_names
-from kneestab.dynamics import (FloquetResult, Perturbation, cycle_floquet, floquet_multipliers,
-                               perturbation_response)
-from kneestab.errors import (ArtefactError, BackendWarning, InputError, IntegrationError,
-                             KernelError, KneestabError, NoCycleError, ParameterError,
-                             RangeError)
+from kneestab.dynamics import (
+    FloquetResult,
+    Perturbation,
+    cycle_floquet,
+    floquet_multipliers,
+    perturbation_response,
+)
+from kneestab.errors import (
+    ArtefactError,
+    BackendWarning,
+    InputError,
+    IntegrationError,
+    KernelError,
+    KneestabError,
+    NoCycleError,
+    ParameterError,
+    RangeError,
+)
 
 __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLEXORS",
            "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet",

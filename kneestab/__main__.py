@@ -1,3 +1,4 @@
+"""``python -m kneestab``: the command line (``kneestab --help``)."""
 import sys
 
 from kneestab.cli import main

@@ -31,18 +31,22 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 
 
 def atomic_write_text(path, text: str) -> Path:
+    """``atomic_write_bytes`` of the UTF-8 text."""
     return atomic_write_bytes(path, text.encode())
 
 
 def jsonable(obj):
-    """NaN/inf -> None, tuples -> lists, NumPy scalars -> Python: strict JSON."""
+    """NaN/inf -> None, tuples and arrays -> lists, complex -> [re, im], NumPy scalars ->
+    Python: strict JSON."""
     import math
 
     import numpy as np
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
+    if isinstance(obj, (list, tuple, np.ndarray)):
         return [jsonable(v) for v in obj]
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [jsonable(obj.real), jsonable(obj.imag)]
     if isinstance(obj, (np.bool_, bool)):
         return bool(obj)
     if isinstance(obj, (float, np.floating)):

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 import kneestab
+from kneestab.data import write_csv, write_emg_csv
+from kneestab.data.processing import mvc_amplitude
 from kneestab.demo import synthetic
 from kneestab.report.analysis import markdown, write_report
 from kneestab.studies.analysis import analyze
-from kneestab.data.processing import mvc_amplitude
-from kneestab.data import write_csv, write_emg_csv
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def test_analysis_of_a_synthetic_trial(subject):
     assert not a.kinematics.consistency.flagged
     # per-cycle stability equals the model's on the noise-free bend
     clean = model.evaluate(X, V, FG)
-    d = a.as_dict()
+    d = a.to_dict()
     assert d["cycles"]["count"] >= 2
     frac = d["cycles"]["mean_sd"]["fraction_stable_and_feasible"]
     assert frac["mean"] == pytest.approx((clean.stable & clean.feasible).mean(), abs=0.03)

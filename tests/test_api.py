@@ -45,7 +45,7 @@ def test_result_fields_and_types(model):
     assert list(table)[:4] == ["t", "X", "V", "FG"]
     assert all(len(v) == n for v in table.values())
     with pytest.raises(AttributeError, match="no field 'Gx'"):
-        res.Gx
+        _ = res.Gx
     s = res.summary()
     assert 0 <= s["fraction_stable"] <= 1 and s["samples"] == n
 

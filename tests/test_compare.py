@@ -10,9 +10,9 @@ import pytest
 
 import kneestab
 from kneestab import InputError, ParameterError
+from kneestab.core import activation_region
 from kneestab.report.compare import markdown, write_report
 from kneestab.studies.compare import PAPER_VARIANTS, compare
-from kneestab.core import activation_region
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def comparison():
 
 
 def test_all_four_variants_and_the_headline(comparison):
-    d = comparison.as_dict()
+    d = comparison.to_dict()
     assert list(d["variants"]) == [f"{k}_{f}" for k, f in PAPER_VARIANTS]
     h = d["headline"]
     whole = {v["label"] for v in d["variants"].values() if v["whole_cycle_stable_and_feasible"]}
@@ -34,7 +34,7 @@ def test_summaries_agree_with_direct_evaluation(comparison):
     t, X, V, FG = kneestab.knee_bend(120)
     for key in PAPER_VARIANTS:
         res = kneestab.Model(*key).evaluate(X, V, FG)
-        got = comparison.as_dict()["variants"]["_".join(key)]
+        got = comparison.to_dict()["variants"]["_".join(key)]
         assert got["fraction_stable_and_feasible"] == pytest.approx(
             (res.stable & res.feasible).mean())
         assert got["fraction_both_eigenvalues_negative"] == pytest.approx(
@@ -56,7 +56,7 @@ def test_coactivation_reproduces_FG_and_zero_level_is_minimal(comparison):
 
 
 def test_biarticular_check_reports_small_length_change(comparison):
-    for v in comparison.as_dict()["biarticular_approximation_check"].values():
+    for v in comparison.to_dict()["biarticular_approximation_check"].values():
         assert 0 < v["flexor_length_change_m"] < 0.01
 
 
@@ -88,7 +88,7 @@ def test_user_trajectory_and_parameters():
 def test_cycle_section_floquet_and_perturbations(comparison, tmp_path):
     """Issue 4 §4: per variant the Floquet multipliers beside the frozen-time verdict, the
     perturbation recoveries and the activation region, in JSON, Markdown and figures."""
-    d = comparison.as_dict()
+    d = comparison.to_dict()
     for v, key in zip(comparison.variants, d["variants"]):
         c = d["variants"][key]["cycle"]
         assert c["region_fraction"] == pytest.approx(
@@ -107,7 +107,7 @@ def test_cycle_section_floquet_and_perturbations(comparison, tmp_path):
     assert "## Is the cycle really stable?" in md and "Floquet multipliers" in md
     # the effort comparison: an effort only where the solution is valid
     assert "### Optimal co-activation" in md
-    for key, v in d["variants"].items():
+    for v in d["variants"].values():
         for row in v["cycle"]["effort_comparison"].values():
             assert (row["effort"] is not None) == row["valid"]
     for name in ("activation_regions", "floquet_multipliers", "perturbations"):
@@ -134,8 +134,8 @@ def test_compare_command(tmp_path):
 def test_force_length_and_uncertain_parameter_sweeps(comparison, tmp_path):
     """Research question (d): per variant the force-length grid, the plateau and the
     uncertain parameters are swept, summarised and mapped."""
-    d = comparison.as_dict()
-    for key, v in d["variants"].items():
+    d = comparison.to_dict()
+    for v in d["variants"].values():
         sweeps = v["sweeps"]
         assert {"force_length_extensor", "plateau_extensor", "flexion_opt_e",
                 "flexion_opt_f"} <= set(sweeps)

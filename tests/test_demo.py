@@ -10,6 +10,7 @@ import pytest
 
 from kneestab import demo
 from kneestab.data import read_trial
+from kneestab.demo.subject import LEG_PRESS, make_subject
 
 SUBCOMMANDS = ["build", "params", "demo", "compare", "analyze", "fit", "simulate-legpress",
                "derive"]
@@ -22,7 +23,7 @@ def _run(*args, timeout=600):
 
 def test_shipped_files_are_what_the_script_makes(tmp_path):
     """``python -m kneestab.demo`` regenerates the shipped subject exactly (fixed seeds)."""
-    made = demo.make_subject(tmp_path)
+    made = make_subject(tmp_path)
     for path in made.values():
         shipped = demo.data_dir() / path.name
         if path.suffix == ".c3d":  # compare the content read back
@@ -43,7 +44,7 @@ def test_every_subcommand_has_help(command):
 
 def test_fit_then_analyze_on_the_demo_data(tmp_path):
     data = demo.data_dir()
-    fit = _run("fit", *(str(data / f"{n}.csv") for n, *_ in demo.LEG_PRESS),
+    fit = _run("fit", *(str(data / f"{n}.csv") for n, *_ in LEG_PRESS),
                "--params", str(data / "subject.toml"), "--out", str(tmp_path / "fit"))
     assert fit.returncode == 0, fit.stderr
     fitted = json.loads((tmp_path / "fit" / "fit.json").read_text())

@@ -23,12 +23,17 @@ from hypothesis import strategies as st
 
 import kneestab
 from kneestab import cli
-from kneestab.data import paramfile
-from kneestab.data import processing
-from kneestab.errors import KneestabError
-from kneestab.errors import IntegrationError
-from kneestab.data import (KneeBendTrial, LegPressTrial, read_trial, write_csv,
-                           write_knee_bend_c3d, write_leg_press_c3d)
+from kneestab.data import (
+    KneeBendTrial,
+    LegPressTrial,
+    paramfile,
+    processing,
+    read_trial,
+    write_csv,
+    write_knee_bend_c3d,
+    write_leg_press_c3d,
+)
+from kneestab.errors import IntegrationError, KneestabError
 
 #: an overflow or invalid operation on the way to a result is a bug even when it is caught
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")

@@ -8,8 +8,8 @@ import pytest
 import sympy as sp
 
 import kneestab
-from kneestab import ParameterError, RangeError
 from derivations.geometry import mcr
+from kneestab import ParameterError, RangeError
 
 
 @pytest.fixture(scope="module")

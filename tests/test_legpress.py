@@ -12,9 +12,9 @@ import kneestab
 import kneestab._files
 import kneestab.report
 from kneestab import InputError, ParameterError, RangeError, legpress
-from kneestab.legpress import fit_legpress, simulate_legpress
-from kneestab.errors import LegPressFitWarning
 from kneestab.data import LegPressTrial
+from kneestab.errors import LegPressFitWarning
+from kneestab.legpress import fit_legpress, simulate_legpress
 
 TRUTH = {"fiso_e": 18000.0, "vmax_e": 0.8, "pmax_e": 1825.0, "activation_rate": 7.0}
 INCLINATION = math.pi / 4
@@ -141,9 +141,9 @@ def test_concentric_push_ends_at_the_stop_or_when_the_force_vanishes(trials):
 # --- fitting ----------------------------------------------------------------------------------
 
 def _check_recovered(fit):
-    assert fit.converged, fit.summary()
+    assert fit.converged, fit.table()
     for n, v in TRUTH.items():
-        assert fit.params[n] == pytest.approx(v, rel=0.01), (n, fit.summary())
+        assert fit.params[n] == pytest.approx(v, rel=0.01), (n, fit.table())
         lo, hi = fit.ci[n]
         assert lo < v < hi, (n, fit.ci[n])
     assert fit.identifiable == {n: True for n in TRUTH}, fit.notes
@@ -181,7 +181,7 @@ def test_recovers_with_an_isometric_trial_from_all_low_start(trials, tmp_path):
     assert fit.condition_number < 20
     assert abs(fit.correlation[0, 1]) < 0.99 and np.allclose(fit.correlation,
                                                              fit.correlation.T)
-    text = fit.summary()
+    text = fit.table()
     assert "converged" in text and "fiso_e" in text and "NOT" not in text
     json.dumps(kneestab._files.jsonable(fit.to_dict()), allow_nan=False)
     from kneestab.report import legpress_figure
@@ -207,7 +207,7 @@ def test_one_load_does_not_separate_vmax_and_pmax():
     assert abs(fit.correlation[names.index("fiso_e"), names.index("activation_rate")]) > 0.99
     assert fit.condition_number > 100
     assert any(n.startswith("vmax_e: its sensitivity") and "pmax_e" in n for n in fit.notes)
-    assert "NOT IDENTIFIABLE" in fit.summary()
+    assert "NOT IDENTIFIABLE" in fit.table()
     # a longer push at the same load reaches the muscle's vmax: vmax_e is determined,
     # fiso_e and activation_rate still are not
     long = simulate_legpress(TRUTH, 85.0, INCLINATION, 0.60, 2.0, RATE, noise=NOISE, seed=4)
@@ -232,7 +232,7 @@ def test_non_convergence_is_reported(trials):
         fit = fit_legpress([trials["25"], trials["85"]], start=_off([1.5, 1.5, 1.5, 1.5]),
                            max_iterations=1)
     assert not fit.converged and fit.status == 0 and fit.evaluations == 1
-    assert "not a solution" in fit.notes[0] and "NOT CONVERGED" in fit.summary()
+    assert "not a solution" in fit.notes[0] and "NOT CONVERGED" in fit.table()
 
 
 # --- bad input --------------------------------------------------------------------------------

@@ -9,11 +9,18 @@ import pytest
 
 import kneestab
 from kneestab import InputError, KneestabError
-from kneestab.studies import optimal
-from kneestab.studies.optimal import effort, effort_comparison, floquet_optimum, frozen_time_closed_form, frozen_time_optimum, knot_matrix
-from kneestab.errors import InfeasibleError, OptimisationError
 from kneestab.core import activation_region
 from kneestab.dynamics import Activations, cycle_floquet
+from kneestab.errors import InfeasibleError, OptimisationError
+from kneestab.studies import optimal
+from kneestab.studies.optimal import (
+    effort,
+    effort_comparison,
+    floquet_optimum,
+    frozen_time_closed_form,
+    frozen_time_optimum,
+    knot_matrix,
+)
 
 SAMPLES = 120
 
@@ -267,7 +274,7 @@ def test_floquet_needs_less_effort_than_frozen_time_where_both_exist(model, smal
     assert flo.spectral_radius <= optimal.DEFAULT_BOUND * (1 + optimal.VERIFY_TOLERANCE)
     table = small_comparison.to_markdown()
     assert table.count("\n") == 4 and "(c) Floquet optimum" in table
-    assert set(small_comparison.as_dict()) == {"paper_minimum", "frozen_time", "floquet"}
+    assert set(small_comparison.to_dict()) == {"paper_minimum", "frozen_time", "floquet"}
     # another start (a constant) reaches the same optimum
     again = floquet_optimum(model, *small_bend, start=0.1, verify=False).require_converged()
     assert again.effort == pytest.approx(flo.effort, rel=1e-4)

@@ -7,10 +7,9 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.studies.cycle import reproducing_course, study
-from kneestab.dynamics import Perturbation, Response, perturbation_response
-from kneestab.dynamics import cycle_floquet
+from kneestab.dynamics import Perturbation, Response, cycle_floquet, perturbation_response
 from kneestab.errors import NoCycleError
+from kneestab.studies.cycle import reproducing_course, study
 
 
 def _coactivated(knee, flexor, Ef_level=0.05, samples=400):

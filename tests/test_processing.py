@@ -9,11 +9,23 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.data.processing import (best_interval, cycle_features, derivatives, detect_cycles,
-                                 emg_envelope, force_consistency, knee_bend_kinematics,
-                                 lowpass, mean_sd, mvc_amplitude, normalise_emg, percent_mvc,
-                                 resample, sampling_rate)
 from kneestab.data import KneeBendTrial
+from kneestab.data.processing import (
+    best_interval,
+    cycle_features,
+    derivatives,
+    detect_cycles,
+    emg_envelope,
+    force_consistency,
+    knee_bend_kinematics,
+    lowpass,
+    mean_sd,
+    mvc_amplitude,
+    normalise_emg,
+    percent_mvc,
+    resample,
+    sampling_rate,
+)
 
 RATE = 1000.0
 
@@ -152,7 +164,7 @@ def test_cycles_of_five_repeated_bends(rng):
     assert len(at_max) == 4
     at_min = detect_cycles(t, Xf)                    # minima at T ... 4T (t = 0 is the edge)
     assert len(at_min) == 3
-    for i0, i1 in at_min:
+    for i0, _ in at_min:
         assert t[i0] / period == pytest.approx(round(t[i0] / period), abs=0.01)
     stats = mean_sd(cycle_features(t, Xf, at_max))
     assert stats["duration"].mean == pytest.approx(period, rel=0.005)

@@ -26,7 +26,8 @@ def test_minimal_solution_is_the_lower_end(case):
     assert np.array_equal(res.feasible, reg.exists)
 
 
-def test_points_inside_are_stable_and_feasible_and_outside_not(case, rng=np.random.default_rng(7)):
+def test_points_inside_are_stable_and_feasible_and_outside_not(case):
+    rng = np.random.default_rng(7)
     m, res, reg = case
     idx = np.flatnonzero(reg.exists & (reg.width > 1e-6))
     u = rng.uniform(0.01, 0.99, idx.size)

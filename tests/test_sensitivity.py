@@ -7,9 +7,13 @@ import pytest
 
 import kneestab
 from kneestab import InputError, ParameterError
-from kneestab.studies.sensitivity import (central_difference, floquet_sensitivities,
-                                  spectral_radius_derivative, stability_sensitivities)
 from kneestab.dynamics import cycle_floquet
+from kneestab.studies.sensitivity import (
+    central_difference,
+    floquet_sensitivities,
+    spectral_radius_derivative,
+    stability_sensitivities,
+)
 
 #: a geometric length, knee-internal geometry, extensor and flexor muscle properties, the
 #: mass and the margin of the minimal activations

@@ -95,6 +95,7 @@ def test_symbolic_activation_values_give_the_same_spline_and_true_derivatives(cy
     """Activations.at with CasADi symbols for the sample values: the same values as the
     numeric spline, and derivatives with respect to the samples equal to differences."""
     import casadi as ca
+
     from kneestab.dynamics import Activations
     m, t, X, V, Ee, Ef = cycle
     act = Activations(t[::8], Ee[::8], Ef[::8])

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import kneestab
-from kneestab.studies import sweeps
 from kneestab._progress import print_progress
 from kneestab.report import save_figure, sweep_map_figure
+from kneestab.studies import sweeps
 
 
 @pytest.fixture(scope="module")

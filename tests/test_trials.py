@@ -9,7 +9,22 @@ import pytest
 
 import kneestab
 from kneestab import InputError, RangeError
-from kneestab.data import EmgRecording, KneeBendTrial, LegPressTrial, check_range, read_emg_csv, read_knee_bend_c3d, read_knee_bend_csv, read_leg_press_c3d, read_leg_press_csv, read_trial, write_csv, write_emg_csv, write_knee_bend_c3d, write_leg_press_c3d
+from kneestab.data import (
+    EmgRecording,
+    KneeBendTrial,
+    LegPressTrial,
+    check_range,
+    read_emg_csv,
+    read_knee_bend_c3d,
+    read_knee_bend_csv,
+    read_leg_press_c3d,
+    read_leg_press_csv,
+    read_trial,
+    write_csv,
+    write_emg_csv,
+    write_knee_bend_c3d,
+    write_leg_press_c3d,
+)
 from kneestab.errors import TrialError, TrialRangeError
 
 ezc3d = pytest.importorskip("ezc3d")
@@ -627,4 +642,4 @@ def test_fit_legpress_accepts_trials_read_from_c3d(tmp_path):
         back.append(got)
     fit = fit_legpress(back)
     assert fit.converged
-    assert fit.params["fiso_e"] == pytest.approx(18000.0, rel=0.02), fit.summary()
+    assert fit.params["fiso_e"] == pytest.approx(18000.0, rel=0.02), fit.table()

@@ -39,6 +39,6 @@ def run(args) -> int:
                                 max_iterations=args.max_iterations, verbose=True)
     geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
     paths = write_report(fit, args.out, geometry)
-    print(fit.summary())
+    print(fit.table())
     print("report: " + ", ".join(str(p) for p in paths.values()))
     return 0 if fit.converged else 3

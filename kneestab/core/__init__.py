@@ -3,9 +3,9 @@
 ``Model`` (a variant with one parameter set) and its ``Result``; Eq. 1 solved for the extensor
 (``activation``), the region of stabilising activations (``region``), the LaTeX of the
 conditions, prescribed trajectories."""
+from kneestab.core import model as _model
 from kneestab.core.activation import ExtensorForFlexor, extensor_for_flexor
 from kneestab.core.latex import latex, latex_names
-from kneestab.core import model as _model
 from kneestab.core.model import Model, ParameterInfo, variant_metadata
 from kneestab.core.region import ActivationRegion, activation_region
 from kneestab.core.result import Result, finite_range, runs

@@ -8,9 +8,9 @@ from types import MappingProxyType
 import numpy as np
 
 from kneestab._validate import arrays_1d, finite, in_domain, known_name, positive
-from kneestab.kernels import artefacts, backend_for, threads_for
-from kneestab.errors import InputError, KernelError, ParameterError, RangeError
 from kneestab.core.result import Result
+from kneestab.errors import InputError, KernelError, ParameterError, RangeError
+from kneestab.kernels import artefacts, backend_for, threads_for
 
 #: |X(q) - X| / X_max accepted after the in-kernel Newton inversion, times max(1, X_max/X).
 #: Newton converges to a few ulp (the tests check it), but X(q) is rounded to ~eps*(lo+lu)
@@ -24,6 +24,7 @@ RANGE_END_MARGIN = 1e-6
 
 @dataclass(frozen=True)
 class ParameterInfo:
+    """A model parameter as the derivations describe it (generated metadata)."""
     name: str
     default: float
     unit: str
@@ -110,7 +111,7 @@ class Model:
         outputs, the prepare layout, parameter constraints, the valid range."""
         return MappingProxyType(self._meta)
 
-    def with_params(self, **changes: float) -> "Model":
+    def with_params(self, **changes: float) -> Model:
         """A new model with some parameters changed (same kernels, no re-derivation)."""
         new = object.__new__(Model)
         new.knee, new.flexor, new._meta, new.variant, new._info = (
@@ -162,7 +163,7 @@ class Model:
         """Open interval (X_min, X_max) of leg extension in which the geometry is defined."""
         return self._range
 
-    def scaled_to_knee_depth(self, depth: float) -> "Model":
+    def scaled_to_knee_depth(self, depth: float) -> Model:
         """A new model with every knee-internal coordinate (ligament attachments, patella,
         tuberosity, flexor insertion; hinge: r, ku, kuf) scaled by depth / reference depth.
 

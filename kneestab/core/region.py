@@ -16,11 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.core.activation import extensor_for_flexor
 
 
-@dataclass(frozen=True)
-class ActivationRegion:
+@dataclass(frozen=True, repr=False)
+class ActivationRegion(Reported):
+    """Per sample, the interval [Ef_low, Ef_high] of stabilising flexor activations and the
+    extensor activations at its ends (Eq. 1); NaN where no activation stabilises."""
     t: np.ndarray | None
     Ef_low: np.ndarray        # NaN where the region is empty
     Ef_high: np.ndarray
@@ -30,6 +33,12 @@ class ActivationRegion:
     @property
     def exists(self) -> np.ndarray:
         return np.isfinite(self.Ef_low)
+
+    def summary(self) -> dict:
+        """Samples, the fraction with a stabilising activation, the widest interval."""
+        width = self.width
+        return {"samples": int(self.Ef_low.size), "fraction_exists": float(self.exists.mean()),
+                "max_width": float(width.max()) if width.size else 0.0}
 
     @property
     def width(self) -> np.ndarray:

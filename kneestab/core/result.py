@@ -3,7 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-class Result:
+from kneestab._files import jsonable
+from kneestab._protocol import Reported
+
+
+class Result(Reported):
     """Fields are attributes: ``res.Ge``, ``res.S``, ``res.eig`` (N, 2) complex, ...
 
     ``eig[:, 0]`` is the eigenvalue with the larger real part (the critical one).
@@ -89,6 +93,10 @@ class Result:
             "max_real_eigenvalue": float(re[finite].max()) if finite.any() else float("nan"),
             "unsolvable_samples": int((~self.solvable).sum()),
         }
+
+    def to_dict(self) -> dict:
+        """The summary and every column (``as_dict``) as lists, JSON-ready."""
+        return {"summary": jsonable(self.summary()), "columns": jsonable(self.as_dict())}
 
     def __repr__(self):
         s = self.summary()

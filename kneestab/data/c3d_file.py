@@ -13,8 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kneestab.data.trials import (ANKLE_LABELS, FORCE_UNITS, HIP_LABELS, LENGTH_UNITS,
-                                  import_ezc3d)
+from kneestab.data.trials import ANKLE_LABELS, FORCE_UNITS, HIP_LABELS, LENGTH_UNITS, import_ezc3d
 from kneestab.errors import InputError, TrialError
 
 

@@ -13,13 +13,34 @@ import math
 
 import numpy as np
 
-from kneestab.data.c3d_file import (C3DData, auto_force, c3d_analog_force, c3d_analogs,
-                                    c3d_platform, c3d_points, load_c3d, param_value, pick_label,
-                                    time_base, unit_factor)
-from kneestab.data.trials import (FORCE_LABELS, KINDS, LEG_PRESS_FORCE_LABELS, LEG_PRESS_GROUP,
-                                  META_ENTRY, VOLT_UNITS, KneeBendTrial, LegPressTrial,
-                                  TrialSource, check_plausible, check_range, name_from,
-                                  parse_value)
+from kneestab.data.c3d_file import (
+    C3DData,
+    auto_force,
+    c3d_analog_force,
+    c3d_analogs,
+    c3d_platform,
+    c3d_points,
+    load_c3d,
+    param_value,
+    pick_label,
+    time_base,
+    unit_factor,
+)
+from kneestab.data.trials import (
+    FORCE_LABELS,
+    KINDS,
+    LEG_PRESS_FORCE_LABELS,
+    LEG_PRESS_GROUP,
+    META_ENTRY,
+    VOLT_UNITS,
+    KneeBendTrial,
+    LegPressTrial,
+    TrialSource,
+    check_plausible,
+    check_range,
+    name_from,
+    parse_value,
+)
 from kneestab.errors import InputError, TrialError
 
 

@@ -15,8 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from kneestab._files import atomic_write_bytes
-from kneestab.data.trials import (KINDS, LEG_PRESS_GROUP, KneeBendTrial, LegPressTrial,
-                                  check_emg_names, checked_arrays, import_ezc3d, metadata_lines)
+from kneestab.data.trials import (
+    KINDS,
+    LEG_PRESS_GROUP,
+    KneeBendTrial,
+    LegPressTrial,
+    check_emg_names,
+    checked_arrays,
+    import_ezc3d,
+    metadata_lines,
+)
 from kneestab.errors import InputError
 
 

@@ -30,9 +30,21 @@ from pathlib import Path
 import numpy as np
 
 from kneestab._files import atomic_write_text
-from kneestab.data.trials import (KINDS, META_ENTRY, EmgRecording, KneeBendTrial, LegPressTrial,
-                                  TrialSource, check_emg_names, check_plausible, check_range,
-                                  checked_arrays, metadata_lines, name_from, parse_value)
+from kneestab.data.trials import (
+    KINDS,
+    META_ENTRY,
+    EmgRecording,
+    KneeBendTrial,
+    LegPressTrial,
+    TrialSource,
+    check_emg_names,
+    check_plausible,
+    check_range,
+    checked_arrays,
+    metadata_lines,
+    name_from,
+    parse_value,
+)
 from kneestab.errors import InputError, TrialError
 
 _MARKERS = ("hip_x", "hip_z", "ankle_x", "ankle_z")

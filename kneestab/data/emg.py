@@ -9,6 +9,8 @@ the prediction) estimates that delay.
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,8 +26,8 @@ MAX_LAG = 0.2
 MIN_SAMPLES = 10
 
 
-@dataclass(frozen=True)
-class Agreement:
+@dataclass(frozen=True, repr=False)
+class Agreement(Reported):
     """Predicted activation vs normalised EMG of one muscle."""
     muscle: str
     group: str                  # "extensor" or "flexor"
@@ -37,6 +39,7 @@ class Agreement:
     r_at_best_lag: float
 
     def summary(self) -> dict:
+        """Every figure of the agreement."""
         return dict(self.__dict__)
 
 

@@ -27,9 +27,9 @@ import math
 import tomllib
 from pathlib import Path
 
+from kneestab._files import atomic_write_bytes, atomic_write_text, jsonable
 from kneestab._validate import suggestion
 from kneestab.errors import ParameterError
-from kneestab._files import atomic_write_bytes, atomic_write_text, jsonable
 
 SECTIONS = ("model", "parameters", "legpress", "provenance")
 
@@ -116,6 +116,7 @@ def all_parameter_names() -> set[str]:
 
 
 def model_parameter_names() -> set[str]:
+    """Parameters of any knee-bend model variant."""
     from kneestab.kernels import artefacts
     return {p["name"] for meta in artefacts().variants.values()
             for p in meta["parameters"]}

@@ -19,14 +19,16 @@ Every bad input raises :class:`kneestab.InputError` naming the argument.
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from kneestab.errors import InputError
 from kneestab._validate import positive
+from kneestab.errors import InputError
 
 #: Default cut-offs (Hz). Markers 6 Hz: knee bends run at about 1.5 Hz [paper], so X carries
 #: its first three harmonics (<= 4.5 Hz) below 6 Hz, the usual cut-off for marker trajectories
@@ -181,8 +183,8 @@ def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --- force consistency ------------------------------------------------------------------------
-@dataclass
-class ForceConsistency:
+@dataclass(repr=False)
+class ForceConsistency(Reported):
     """Measured vertical force FG against the model's m (A + g) (massless leg, Eq. 10).
 
     Computed on ``[t0 + trim, t1 - trim]`` (filter edges excluded), with both sides at the
@@ -204,6 +206,10 @@ class ForceConsistency:
     min_correlation: float
     flagged: bool
     message: str
+
+    def summary(self) -> dict:
+        """Every figure of the check."""
+        return dict(self.__dict__)
 
     def __str__(self):
         return (f"FG vs m(A+g): RMS {self.rms:.4g} N ({100 * self.relative:.3g} % body weight), "
@@ -267,8 +273,8 @@ def _lag(t, a, b, max_lag) -> float:
     return best_k * step
 
 
-@dataclass
-class Kinematics:
+@dataclass(repr=False)
+class Kinematics(Reported):
     """Filtered knee-bend kinematics on the trial's time base, ready for
     ``Model.evaluate(X, V, FG, t=t)``: X (m), V (m/s), A (m/s^2), FG (N, at
     ``cutoff_force``), ``FG_model`` = m (A + g), and the :class:`ForceConsistency` report.
@@ -284,6 +290,13 @@ class Kinematics:
     cutoff_markers: float
     cutoff_force: float
     consistency: ForceConsistency
+
+    def summary(self) -> dict:
+        """Samples, rate, mass, cut-offs, the X range and the force check's verdict."""
+        return {"samples": int(self.t.size), "rate": self.rate, "mass": self.mass,
+                "cutoff_markers": self.cutoff_markers, "cutoff_force": self.cutoff_force,
+                "X_range": [float(self.X.min()), float(self.X.max())],
+                "force_flagged": self.consistency.flagged}
 
 
 def knee_bend_kinematics(trial, cutoff_markers: float = CUTOFF_MARKERS,

@@ -15,8 +15,12 @@ import inspect
 from pathlib import Path
 
 from kneestab.data.c3d_file import load_c3d
-from kneestab.data.c3d_read import (knee_bend_from_c3d, leg_press_from_c3d, read_knee_bend_c3d,
-                                    read_leg_press_c3d)
+from kneestab.data.c3d_read import (
+    knee_bend_from_c3d,
+    leg_press_from_c3d,
+    read_knee_bend_c3d,
+    read_leg_press_c3d,
+)
 from kneestab.data.csv_files import knee_bend_from_table, leg_press_from_table, read_table
 from kneestab.data.trials import LEG_PRESS_GROUP
 from kneestab.errors import InputError, TrialError

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from kneestab.errors import InputError
-from kneestab.data.processing import lowpass
 from kneestab.core import knee_bend
 from kneestab.data import EmgRecording, KneeBendTrial
+from kneestab.data.processing import lowpass
+from kneestab.errors import InputError
 
 #: mean rectified amplitude of a Gaussian carrier of unit standard deviation: sqrt(2/pi)
 RECTIFIED_MEAN = np.sqrt(2 / np.pi)

@@ -19,17 +19,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kneestab._validate import finite, positive, state
+from kneestab._protocol import Reported
 from kneestab.dynamics import cvodes
 from kneestab.dynamics.activations import Activations
 from kneestab.dynamics.simulate import equation_of_motion
 from kneestab.errors import InputError, IntegrationError, NoCycleError
 
 
-@dataclass(frozen=True)
-class FloquetResult:
+@dataclass(frozen=True, repr=False)
+class FloquetResult(Reported):
+    """Floquet multipliers of a periodic linear system: ``stable`` iff all |mu| < 1."""
     multipliers: np.ndarray     # complex, sorted by decreasing modulus
     monodromy: np.ndarray       # Phi(T)
     period: float
+
+    def summary(self) -> dict:
+        """Multipliers ([re, im], by decreasing modulus), spectral radius, verdict, period."""
+        return {"stable": self.stable, "spectral_radius": self.spectral_radius,
+                "period": float(self.period),
+                "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers]}
 
     @property
     def spectral_radius(self) -> float:
@@ -114,7 +122,7 @@ def floquet_multipliers(A, period: float, *, t0: float = 0.0, rtol: float = 1e-1
     return FloquetResult(mu[np.argsort(-np.abs(mu))], phi, positive("period", period))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class CycleFloquet(FloquetResult):
     """Floquet multipliers of a simulated cycle: ``start`` is the state at t[0] on the
     periodic orbit (Newton from the given x0), ``offset`` = start - x0, ``closure`` =
@@ -123,6 +131,12 @@ class CycleFloquet(FloquetResult):
     start: np.ndarray = field(default_factory=lambda: np.zeros(2))
     offset: np.ndarray = field(default_factory=lambda: np.zeros(2))
     newton_steps: int = 0
+
+    def summary(self) -> dict:
+        """The multipliers' summary with the orbit: its start, offset and closure."""
+        return {**super().summary(), "start": self.start.tolist(),
+                "offset": self.offset.tolist(), "closure": self.closure.tolist(),
+                "newton_steps": self.newton_steps}
 
 
 #: the periodic orbit closes to this fraction of the state's excursion over the cycle (the

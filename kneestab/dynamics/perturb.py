@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab._validate import state
 from kneestab.dynamics.activations import Activations
 from kneestab.dynamics.simulate import Segments
@@ -57,8 +58,8 @@ class Perturbation:
         return f"step {self.size:+g} {UNITS[self.kind]} in {self.kind} {where}"
 
 
-@dataclass(frozen=True)
-class Response:
+@dataclass(frozen=True, repr=False)
+class Response(Reported):
     """The perturbed and unperturbed motion from the perturbation on, and how it recovers."""
     perturbation: Perturbation
     t: np.ndarray              # s, from the perturbation's start

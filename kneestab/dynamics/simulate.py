@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab._validate import positive, state
 from kneestab.dynamics import cvodes
 from kneestab.dynamics.activations import Activations
@@ -21,11 +22,18 @@ from kneestab.errors import InputError, IntegrationError
 from kneestab.kernels import dynamics_for, load_function
 
 
-@dataclass(frozen=True)
-class Simulation:
+@dataclass(frozen=True, repr=False)
+class Simulation(Reported):
+    """A simulated motion: states (X, V) at the times t."""
     t: np.ndarray
     X: np.ndarray
     V: np.ndarray
+
+    def summary(self) -> dict:
+        """States, time span and the ranges of X and V."""
+        return {"states": int(self.t.size), "t_start": float(self.t[0]),
+                "t_end": float(self.t[-1]), "X_range": [float(self.X.min()), float(self.X.max())],
+                "V_range": [float(self.V.min()), float(self.V.max())]}
 
 
 def equation_of_motion(model, x, time, activations: Activations, F_ext=0.0, *,

@@ -137,7 +137,7 @@ class Kernels:
             self._compiled[variant] = backend
             return backend
 
-    def _load(self, variant: str) -> "CompiledBackend":
+    def _load(self, variant: str) -> CompiledBackend:
         """The compiled library; one that loads but is not what this kneestab expects (an
         unknown ABI, missing symbols) is discarded and rebuilt once."""
         path = build_library(self.artefacts, variant)

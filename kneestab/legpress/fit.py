@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 import time as _time
 import warnings
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -20,12 +20,29 @@ from kneestab._validate import finite
 from kneestab.data import KINDS, LegPressTrial
 from kneestab.dynamics import cvodes
 from kneestab.errors import InputError, IntegrationError, LegPressFitWarning, ParameterError
-from kneestab.legpress.identifiability import (CONFIDENCE, covariance, estimated_noise,
-                                               identifiability)
-from kneestab.legpress.model import (MIN_SAMPLES, START_UNIT, TRIAL_PARAMETERS,
-                                     check_constraints, check_range, fitted_names, function,
-                                     metadata, noise_pair, parameter_names, parameter_vector,
-                                     range_of, sample, subject_values, trial_arguments)
+from kneestab.legpress.identifiability import (
+    CONFIDENCE,
+    covariance,
+    estimated_noise,
+    identifiability,
+)
+from kneestab.legpress.model import (
+    MIN_SAMPLES,
+    START_UNIT,
+    TRIAL_PARAMETERS,
+    check_constraints,
+    check_range,
+    fitted_names,
+    function,
+    metadata,
+    noise_pair,
+    parameter_names,
+    parameter_vector,
+    range_of,
+    sample,
+    subject_values,
+    trial_arguments,
+)
 from kneestab.legpress.result import LegPressFit, TrialFit
 
 #: at most this many trials are fitted at once (paper: up to eight)

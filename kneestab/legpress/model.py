@@ -8,7 +8,7 @@ checks of a trial's arguments shared by the simulator and the fit.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 

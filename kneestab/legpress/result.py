@@ -2,9 +2,11 @@
 notes) and ``TrialFit`` (one trial's measured and simulated courses, fit quality)."""
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
@@ -12,8 +14,8 @@ from kneestab.legpress.identifiability import CONFIDENCE
 from kneestab.legpress.model import parameter_info
 
 
-@dataclass(frozen=True)
-class TrialFit:
+@dataclass(frozen=True, repr=False)
+class TrialFit(Reported):
     """One trial's measured and simulated courses at the estimates, and the fit quality."""
     name: str
     kind: str
@@ -33,6 +35,11 @@ class TrialFit:
     nrmse_F: float                  # rms / range of the measured force
     nrmse_X: float                  # rms / range of the measured X (NaN: isometric)
 
+    def summary(self) -> dict:
+        """Trial name and kind, the RMS and R^2 of force and position."""
+        return {"name": self.name, "kind": self.kind, "rms_F": self.rms_F, "r2_F": self.r2_F,
+                "rms_X": self.rms_X, "r2_X": self.r2_X}
+
     @property
     def F_residual(self) -> np.ndarray:
         """Simulated minus measured force (N)."""
@@ -44,8 +51,8 @@ class TrialFit:
         return self.X_sim - self.X if self.kind == "concentric" else np.zeros_like(self.X)
 
 
-@dataclass(frozen=True)
-class LegPressFit:
+@dataclass(frozen=True, repr=False)
+class LegPressFit(Reported):
     """Estimates of ``fiso_e, vmax_e, pmax_e, activation_rate`` from leg-press trials.
 
     ``params`` the estimates, ``stderr`` their standard errors and ``ci`` the approximate
@@ -97,7 +104,15 @@ class LegPressFit:
     def relative_ci_halfwidth(self) -> dict[str, float]:
         return {n: (hi - lo) / 2 / abs(self.params[n]) for n, (lo, hi) in self.ci.items()}
 
-    def summary(self) -> str:
+    def summary(self) -> dict:
+        """Converged, the estimates with their standard errors, the parameters that are not
+        identifiable."""
+        return {"converged": self.converged, "trials": len(self.trials),
+                "estimates": dict(self.params), "stderr": dict(self.stderr),
+                "not_identifiable": self.not_identifiable}
+
+    def table(self) -> str:
+        """The fit as a fixed-width text table (estimates, intervals, VIF, trial quality)."""
         units = {n: parameter_info()[n]["unit"] for n in self.params}
         head = "converged" if self.converged else "NOT CONVERGED"
         lines = [f"leg-press fit of {len(self.trials)} trial(s), {self.n_residuals} residuals: "
@@ -126,8 +141,12 @@ class LegPressFit:
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
 
+    def to_markdown(self) -> str:
+        """``table()`` as a Markdown code block."""
+        return "```\n" + self.table() + "\n```"
+
     def to_dict(self) -> dict:
-        """JSON-ready summary (arrays of the courses not included)."""
+        """JSON-ready: everything but the arrays of the courses."""
         return {
             "params": dict(self.params), "stderr": dict(self.stderr),
             "ci": {n: list(v) for n, v in self.ci.items()}, "confidence": self.confidence,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -16,10 +16,21 @@ from kneestab._validate import finite
 from kneestab.data import LegPressTrial
 from kneestab.dynamics import cvodes
 from kneestab.errors import InputError, IntegrationError, ParameterError
-from kneestab.legpress.model import (MIN_SAMPLES, TRIAL_PARAMETERS, check_constraints,
-                                     check_range, fitted_names, function, noise_pair,
-                                     parameter_names, parameter_vector, range_of, sample,
-                                     subject_values, trial_arguments)
+from kneestab.legpress.model import (
+    MIN_SAMPLES,
+    TRIAL_PARAMETERS,
+    check_constraints,
+    check_range,
+    fitted_names,
+    function,
+    noise_pair,
+    parameter_names,
+    parameter_vector,
+    range_of,
+    sample,
+    subject_values,
+    trial_arguments,
+)
 
 #: most samples a simulated trial may have (1000 s at 1 kHz): beyond, duration * rate is a
 #: mistake, and the simulation would not end in reasonable time or memory

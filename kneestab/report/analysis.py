@@ -12,7 +12,8 @@ from kneestab.report.figures import subplots, trajectory_figure
 
 
 def markdown(analysis) -> str:
-    d = analysis.as_dict()
+    """analysis.md: inputs, force consistency, stability per cycle, EMG agreement."""
+    d = analysis.to_dict()
     s, inp = d["stability"], d["inputs"]
     lines = [f"# kneestab analyze: {inp['trial']}", "",
              f"Model: knee={d['model']['knee']}, flexor={d['model']['flexor']}; "
@@ -77,6 +78,7 @@ def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
 
 
 def consistency_figure(kin, title: str | None = None):
+    """Measured FG against m (Xddot + g) from the markers (the consistency check)."""
     fig, ax = subplots(figsize=(9, 3.5), constrained_layout=True)
     ax.plot(kin.t, kin.FG, lw=1, label="FG measured (filtered)")
     ax.plot(kin.t, kin.FG_model, lw=1, label="m (Ẍ + g) from the markers")
@@ -95,4 +97,4 @@ def write_report(analysis, out) -> dict[str, Path]:
                "force_consistency": consistency_figure(analysis.kinematics)}
     if analysis.agreements:
         figures["emg"] = emg_figure(analysis.result, analysis.emg_percent, analysis.agreements)
-    return write_bundle(out, "analysis", analysis.as_dict(), markdown(analysis), figures)
+    return write_bundle(out, "analysis", analysis.to_dict(), markdown(analysis), figures)

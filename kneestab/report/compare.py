@@ -6,9 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from kneestab.report.bundle import write_bundle
-from kneestab.report.compare_figures import (activation_figure, eigenvalue_figure,
-                                             multiplier_figure, perturbation_figure,
-                                             regions_figure, uncertain_sweeps_figure)
+from kneestab.report.compare_figures import (
+    activation_figure,
+    eigenvalue_figure,
+    multiplier_figure,
+    perturbation_figure,
+    regions_figure,
+    uncertain_sweeps_figure,
+)
 from kneestab.report.figures import fourbar_figure, geometric_functions_figure
 from kneestab.report.sweeps import sweep_map_figure
 
@@ -23,7 +28,7 @@ def _span(r) -> str:
 
 def markdown(comparison) -> str:
     """The comparison as a Markdown report."""
-    return _markdown(comparison.as_dict())
+    return _markdown(comparison.to_dict())
 
 
 def _markdown(d: dict) -> str:
@@ -48,7 +53,7 @@ def _markdown(d: dict) -> str:
     for v in d["variants"].values():
         spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
         lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle.")
-        for key, why in v["why_not"].items():
+        for why in v["why_not"].values():
             dom = max(why["dominant_positive_S_term"], key=why["dominant_positive_S_term"].get)
             s_terms = ", ".join(f"{t.replace('_', '-')} {x:.3g}"
                                 for t, x in why["mean_S_terms_N_per_m"].items())
@@ -86,7 +91,7 @@ def _markdown(d: dict) -> str:
         lines += _cycle_markdown(d)
     lines += [
               "## (c) How good is the biarticular approximation?", ""]
-    for key, v in d["biarticular_approximation_check"].items():
+    for v in d["biarticular_approximation_check"].values():
         ratio = v["sweeps"].get("hip_knee_ratio")
         spread = ("" if not ratio or "best" not in ratio else
                   "; over hip:knee moment-arm ratios 1-3: {:.0%}-{:.0%}".format(
@@ -210,7 +215,7 @@ def _cycle_markdown(d: dict) -> list[str]:
 
 def write_report(comparison, out) -> dict:
     """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
-    d = comparison.as_dict()
+    d = comparison.to_dict()
     mcr = next(v.model for v in comparison.variants if v.knee == "mcr")
     hinge = next(v.model for v in comparison.variants if v.knee == "hinge")
     figures = {

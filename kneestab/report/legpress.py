@@ -54,7 +54,7 @@ def write_report(fit, out, subject: Mapping | None = None,
                     **{f"ci_{k}": list(v) for k, v in fit.ci.items()},
                     "not_identifiable": fit.not_identifiable})}
     text = "\n".join(
-        ["# kneestab fit: leg-press identification", "", "```", fit.summary(), "```", "",
+        ["# kneestab fit: leg-press identification", "", "```", fit.table(), "```", "",
          "Figure: fit.png (measured vs simulated force and position per trial). The "
          "estimates are in parameters.toml, readable by `kneestab analyze --params`.", ""])
     bundle = write_bundle(out, "fit", fit.to_dict(), text, {"fit": legpress_figure(fit)})

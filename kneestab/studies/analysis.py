@@ -9,23 +9,35 @@ recording) is a warning in the report, not silence.
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from kneestab.data.emg import Agreement, compare_emg
-from kneestab.errors import InputError
-from kneestab.data.processing import (CUTOFF_EMG, CUTOFF_FORCE, CUTOFF_MARKERS, Kinematics, detect_cycles,
-                         emg_envelope, knee_bend_kinematics, mean_sd, normalise_emg,
-                         sampling_rate)
 from kneestab.core import Result
+from kneestab.data.emg import Agreement, compare_emg
+from kneestab.data.processing import (
+    CUTOFF_EMG,
+    CUTOFF_FORCE,
+    CUTOFF_MARKERS,
+    Kinematics,
+    detect_cycles,
+    emg_envelope,
+    knee_bend_kinematics,
+    mean_sd,
+    normalise_emg,
+    sampling_rate,
+)
+from kneestab.errors import InputError
 
 #: fewer feasible samples than this fraction make the EMG comparison a warning
 LOW_FEASIBLE = 0.5
 
 
-@dataclass
-class Analysis:
+@dataclass(repr=False)
+class Analysis(Reported):
+    """The analysis of one measured knee-bend trial (``analyze``)."""
     trial: object
     model: object
     kinematics: Kinematics
@@ -37,7 +49,16 @@ class Analysis:
     agreements: list[Agreement]
     warnings: list[str] = field(default_factory=list)
 
-    def as_dict(self) -> dict:
+    def summary(self) -> dict:
+        """Trial, samples, cycles, the stability fractions, warnings."""
+        s = self.result.summary()
+        return {"trial": self.trial.name, "samples": s["samples"], "cycles": len(self.cycles),
+                "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
+                "max_real_eigenvalue": s["max_real_eigenvalue"],
+                "emg_channels": len(self.emg_percent), "warnings": len(self.warnings)}
+
+    def to_dict(self) -> dict:
+        """Everything the report holds (analysis.json), JSON-ready."""
         s = self.result.summary()
         cons = self.kinematics.consistency
         stats = mean_sd(self.per_cycle, skip_nan=True) if self.cycles else {}

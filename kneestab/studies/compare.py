@@ -8,16 +8,16 @@ influence of co-activation. ``write_report`` writes JSON, Markdown and figures.
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from kneestab._progress import report
-from kneestab.kernels import artefacts
+from kneestab.core import Model, cycle_duration, extensor_for_flexor, finite_range, knee_bend, runs
 from kneestab.errors import InputError, ParameterError
-from kneestab.core import Model, extensor_for_flexor
-from kneestab.core import finite_range, runs
-from kneestab.core import cycle_duration, knee_bend
+from kneestab.kernels import artefacts
 
 PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
 LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
@@ -34,8 +34,9 @@ REASONS = {
 }
 
 
-@dataclass
-class VariantComparison:
+@dataclass(repr=False)
+class VariantComparison(Reported):
+    """One variant of the comparison: its result on the trajectory and the studies of it."""
     knee: str
     flexor: str
     model: Model
@@ -132,8 +133,9 @@ def _sensitivity_summary(sens, n: int = 6) -> dict:
                                      for k, e in sens.ranked(n)]}
 
 
-@dataclass
-class Comparison:
+@dataclass(repr=False)
+class Comparison(Reported):
+    """The four variants (and the geometric biarticular check) on one trajectory."""
     t: np.ndarray
     X: np.ndarray
     V: np.ndarray
@@ -155,7 +157,13 @@ class Comparison:
                     f"{best.ok.mean():.0%} of the cycle.")
         return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
 
-    def as_dict(self) -> dict:
+    def summary(self) -> dict:
+        """The headline and, per variant, the fraction stable and feasible."""
+        return {"reproduced": self.headline()["reproduced"], "samples": int(self.X.size),
+                **{v.label: float(v.ok.mean()) for v in self.variants}}
+
+    def to_dict(self) -> dict:
+        """Everything the report holds (compare.json), JSON-ready."""
         return {
             "trajectory": {"samples": int(self.X.size), "duration_s": cycle_duration(self.t),
                            "X_range_m": [float(self.X.min()), float(self.X.max())]},

@@ -13,14 +13,21 @@ otherwise the nearest valid activation to it.
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from kneestab.errors import InputError, KneestabError
-from kneestab.dynamics import Perturbation, Response, perturbation_response
 from kneestab.core import activation_region, extensor_for_flexor
-from kneestab.dynamics import CycleFloquet, cycle_floquet
+from kneestab.dynamics import (
+    CycleFloquet,
+    Perturbation,
+    Response,
+    cycle_floquet,
+    perturbation_response,
+)
+from kneestab.errors import InputError, KneestabError
 
 #: small perturbations (the linear regime of the default knee bend; see README: a few mm
 #: already leave the basin of attraction of the Floquet-stable cycles)
@@ -31,6 +38,7 @@ DEFAULT_PERTURBATIONS = (Perturbation("X", 0.0005, phase=0.25),
 
 @dataclass(frozen=True)
 class Course:
+    """An activation time course and where it is the minimal solution itself."""
     Ee: np.ndarray
     Ef: np.ndarray
     minimal: np.ndarray     # samples where the course is the minimal solution itself
@@ -52,8 +60,8 @@ def reproducing_course(res) -> Course:
     return Course(Ee, Ef, res.feasible & (Ef == res.Ef))
 
 
-@dataclass
-class CycleStudy:
+@dataclass(repr=False)
+class CycleStudy(Reported):
     """The dynamic verdicts of one variant on one periodic trajectory."""
     region_fraction: float                    # instants with a stabilising activation
     frozen_stable_fraction: float             # of the course used, by Eq. 13
@@ -93,7 +101,7 @@ class CycleStudy:
             out["verdicts_disagree"] = self.verdicts_disagree
         out["perturbations"] = [r.summary() for r in self.responses]
         if self.efforts is not None:
-            out["effort_comparison"] = self.efforts.as_dict()
+            out["effort_comparison"] = self.efforts.to_dict()
             out["optimal_perturbations"] = [r.summary() for r in self.optimal_responses]
         return out
 

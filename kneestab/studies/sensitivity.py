@@ -41,18 +41,18 @@ crossing contributes; without it dPhi/dp is off by 2-10 % on the default knee be
 """
 from __future__ import annotations
 
-import functools
+from kneestab._files import jsonable
+from kneestab._protocol import Reported
+
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from kneestab.kernels import load_function
-from kneestab.errors import InputError, ParameterError
-from kneestab.errors import IntegrationError
-from kneestab.dynamics import cvodes
+from kneestab.dynamics import Activations, cvodes, cycle_floquet, equation_of_motion
 from kneestab.dynamics.cvodes import forward_jacobian
-from kneestab.dynamics import Activations, cycle_floquet, equation_of_motion
+from kneestab.errors import InputError, IntegrationError, ParameterError
+from kneestab.kernels import load_function
 
 #: two samples closer than this, relative to the maximum, tie: no derivative of the maximum
 TIE_TOLERANCE = 1e-12
@@ -63,8 +63,8 @@ REPEATED_MULTIPLIER = 1e-6
 EQUAL_MODULUS = 1e-9
 
 
-@dataclass(frozen=True)
-class Sensitivity:
+@dataclass(frozen=True, repr=False)
+class Sensitivity(Reported):
     """A stability measure and its derivatives with respect to model parameters.
 
     ``gradient[p]`` = d value / d p in the units of the value per SI unit of ``p``;
@@ -95,6 +95,18 @@ class Sensitivity:
         order = sorted(rel, key=lambda k: -abs(rel[k]) if math.isfinite(rel[k]) else math.inf)
         return [(k, rel[k]) for k in order[:n]]
 
+    def summary(self, n: int = 6) -> dict:
+        """The measure, its value, whether it is differentiable, the ``n`` largest
+        elasticities."""
+        return {"measure": self.measure, "value": self.value,
+                "differentiable": self.differentiable, "note": self.note,
+                "largest_elasticities": {k: e for k, e in self.ranked(n)}}
+
+    def to_dict(self) -> dict:
+        """The summary with every derivative and parameter value, JSON-ready."""
+        return jsonable({**self.summary(), "gradient": self.gradient,
+                         "parameters": self.parameters})
+
     def table(self, n: int | None = 10) -> str:
         """Plain-text table of the ``n`` largest elasticities with the absolute derivatives."""
         lines = [f"{self.measure} = {self.value:.6g}"
@@ -106,7 +118,7 @@ class Sensitivity:
         return "\n".join(lines)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class StabilitySensitivity(Sensitivity):
     """``max_i Re lambda_1(t_i)`` over the samples and its derivatives.
 
@@ -128,7 +140,7 @@ class StabilitySensitivity(Sensitivity):
     prescribed: bool = False
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class FloquetSensitivity(Sensitivity):
     """Spectral radius rho of the monodromy matrix and its derivatives.
 
@@ -147,7 +159,6 @@ class FloquetSensitivity(Sensitivity):
 
 
 # --- helpers --------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=None)
 def parameter_names(model, parameters=None) -> list[str]:
     """The parameters to differentiate: all of the model's (``None``), one name, or an
     iterable of names (duplicates dropped, order kept). Unknown names raise
@@ -499,7 +510,7 @@ def monodromy_jump_terms(A_fn, g_fn, p0, phi_T, crossings, states, phis, x_p):
                     f"t = {tc:.6g} s: the derivative is ill-conditioned there")
         dtc = -(gx_i @ xp_c + gp_i) / rate           # (k,)
 
-        def jump(tau):
+        def jump(tau, xc=xc, f=f, tc=tc):
             after = np.asarray(A_fn(xc + tau * f, tc + tau, p0)[0].full(), dtype=float)
             before = np.asarray(A_fn(xc - tau * f, tc - tau, p0)[0].full(), dtype=float)
             return after - before

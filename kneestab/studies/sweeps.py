@@ -37,17 +37,19 @@ Examples
 """
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 import itertools
 import math
 import time
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from kneestab._progress import ProgressFn, report
-from kneestab.errors import InputError, ParameterError, RangeError
 from kneestab._files import jsonable
+from kneestab._progress import ProgressFn, report
 from kneestab.core import runs
+from kneestab.errors import InputError, ParameterError, RangeError
 
 __all__ = ["SweepResult", "sweep", "force_length_sweep", "plateau_sweep", "limb_widths",
            "uncertain_parameter_sweeps", "METRICS",
@@ -66,12 +68,17 @@ METRICS = {
 #: the trajectory leaves the geometry's valid X range, which depends on the parameters.
 _SET_ERRORS = (ParameterError, RangeError)
 
+#: default factors on the force-length limb widths and on the plateau width
+LIMB_FACTORS = np.linspace(0.5, 2.0, 7)
+PLATEAU_FACTORS = np.linspace(0.25, 3.0, 12)
+LIMB_FACTORS.flags.writeable = PLATEAU_FACTORS.flags.writeable = False
+
 #: at most this many calls of ``progress``
 _PROGRESS_CALLS = 100
 
 
 
-class SweepResult:
+class SweepResult(Reported):
     """Per-parameter-set stability of one trajectory, as NumPy arrays shaped like the grid.
 
     Attributes
@@ -141,6 +148,22 @@ class SweepResult:
     def ok(self) -> np.ndarray:
         """True where the parameter set was possible (no ``error``)."""
         return np.vectorize(lambda e: e is None, otypes=[bool])(self.error)
+
+    def summary(self) -> dict:
+        """Names, shape, impossible sets, the range of the fraction stable and feasible and
+        how many sets are stable and feasible over the whole cycle."""
+        frac = self.fraction_stable_and_feasible
+        finite = frac[np.isfinite(frac)]
+        return {"names": list(self.names), "shape": list(self.shape), "sets": self.size,
+                "impossible": int((~self.ok).sum()),
+                "whole_cycle_stable_and_feasible": int(self.whole_cycle_stable_and_feasible.sum()),
+                "fraction_stable_and_feasible_range": ([float(finite.min()), float(finite.max())]
+                                                       if finite.size else None),
+                "seconds": self.seconds}
+
+    def to_dict(self) -> dict:
+        """The summary and one record per parameter set (``as_records``), JSON-ready."""
+        return {"summary": jsonable(self.summary()), "records": self.as_records()}
 
     def as_records(self) -> list[dict]:
         """One JSON-able dict per parameter set (flat C order): the swept names, the
@@ -346,7 +369,7 @@ def limb_widths(model, muscle: str) -> dict[str, float]:
             "descending": p[f"lmax_{muscle}"] - lopt - half}
 
 
-def force_length_sweep(model, X, V, FG, factors=np.linspace(0.5, 2.0, 7), muscle: str = "e",
+def force_length_sweep(model, X, V, FG, factors=LIMB_FACTORS, muscle: str = "e",
                        *, descending_factors=None,
                        progress: ProgressFn | None = None) -> SweepResult:
     """2-D sweep of the widths of the force-length relation's ascending and descending limbs.
@@ -411,7 +434,7 @@ def force_length_sweep(model, X, V, FG, factors=np.linspace(0.5, 2.0, 7), muscle
                 X, V, FG, progress, units={n: "1" for n in names}, labels=labels, info=info)
 
 
-def plateau_sweep(model, X, V, FG, factors=np.linspace(0.25, 3.0, 12), muscle: str = "e", *,
+def plateau_sweep(model, X, V, FG, factors=PLATEAU_FACTORS, muscle: str = "e", *,
                   keep: str = "slopes", progress: ProgressFn | None = None) -> SweepResult:
     """1-D sweep of the force-length plateau width: ``dlopt = factor * dlopt(model)``.
 

@@ -9,9 +9,21 @@ import numpy as np
 from kneestab.errors import InfeasibleError
 from kneestab.studies.optimal.floquet import floquet_optimum
 from kneestab.studies.optimal.frozen import frozen_time_optimum
-from kneestab.studies.optimal.problem import CycleProblem, cycle_problem, frozen_result, spans, verify_solution
-from kneestab.studies.optimal.results import (DEFAULT_BOUND, DEFAULT_KNOTS, EffortComparison,
-                                              OptimalActivations, comparison_row, effort)
+from kneestab.studies.optimal.problem import (
+    CycleProblem,
+    cycle_problem,
+    frozen_result,
+    spans,
+    verify_solution,
+)
+from kneestab.studies.optimal.results import (
+    DEFAULT_BOUND,
+    DEFAULT_KNOTS,
+    EffortComparison,
+    OptimalActivations,
+    comparison_row,
+    effort,
+)
 
 
 def _paper_minimum(cyc: CycleProblem) -> tuple[OptimalActivations | None, str | None]:

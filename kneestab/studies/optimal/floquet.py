@@ -15,10 +15,20 @@ from kneestab.dynamics import ORBIT_OFFSET, Activations, cvodes, equation_of_mot
 from kneestab.errors import InfeasibleError, InputError, KneestabError, OptimisationError
 from kneestab.studies.optimal.frozen import closed_form
 from kneestab.studies.optimal.ipopt import ipopt_options, solve, solver_status
-from kneestab.studies.optimal.problem import (CycleProblem, clipped, cycle_problem,
-                                              frozen_result, spans, verify_solution)
-from kneestab.studies.optimal.results import (DEFAULT_BOUND, DEFAULT_KNOTS, OptimalActivations,
-                                              effort)
+from kneestab.studies.optimal.problem import (
+    CycleProblem,
+    clipped,
+    cycle_problem,
+    frozen_result,
+    spans,
+    verify_solution,
+)
+from kneestab.studies.optimal.results import (
+    DEFAULT_BOUND,
+    DEFAULT_KNOTS,
+    OptimalActivations,
+    effort,
+)
 
 #: CVODES tolerances of the monodromy inside the Floquet NLP
 ODE_TOLERANCE = 1e-8
@@ -261,7 +271,7 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     lbx, ubx = np.r_[np.zeros(K), cyc.x0 - reach], np.r_[np.ones(K), cyc.x0 + reach]
     build = time.perf_counter() - t_build
     x, seconds, iterations, history = np.r_[w0, cyc.x0], 0.0, 0, ()
-    for attempt in range(int(restarts) + 1):
+    for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
         try:
             x, f, stats, took, steps = solve(nlp, np.clip(x, lbx, ubx), lbx, ubx, lbg, ubg,
                                              ipopt, progress)

@@ -11,8 +11,14 @@ from kneestab._validate import unit_interval
 from kneestab.core import activation_region
 from kneestab.errors import InfeasibleError
 from kneestab.studies.optimal.ipopt import ipopt_options, solve, solver_status
-from kneestab.studies.optimal.problem import (CycleProblem, clipped, cycle_problem,
-                                              frozen_result, spans, verify_solution)
+from kneestab.studies.optimal.problem import (
+    CycleProblem,
+    clipped,
+    cycle_problem,
+    frozen_result,
+    spans,
+    verify_solution,
+)
 from kneestab.studies.optimal.results import OptimalActivations, effort
 
 

@@ -72,6 +72,7 @@ def cycle_problem(model, t, X, V, FG) -> CycleProblem:
 
 
 def spans(t: np.ndarray, mask: np.ndarray, limit: int = 4) -> str:
+    """The time spans where ``mask`` holds, as text (at most ``limit`` of them)."""
     parts = [f"{t[a]:.3g}-{t[b]:.3g} s" if b > a else f"{t[a]:.3g} s" for a, b in runs(mask)]
     more = f" and {len(parts) - limit} more" if len(parts) > limit else ""
     return ", ".join(parts[:limit]) + more
@@ -98,5 +99,6 @@ def verify_solution(cyc: CycleProblem, Ee, Ef, guess=None) -> tuple[Any, str | N
 
 
 def frozen_result(cyc: CycleProblem, Ee, Ef):
+    """``model.evaluate`` with the activations prescribed (their frozen-time verdict)."""
     r = cyc.res
     return cyc.model.evaluate(r.X, r.V, r.FG, Ee=Ee, Ef=Ef, t=cyc.t)

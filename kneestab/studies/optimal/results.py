@@ -4,6 +4,8 @@ checks) and ``EffortComparison`` ((a) the paper's minimal solution, (b) the froz
 cycle."""
 from __future__ import annotations
 
+from kneestab._protocol import Reported
+
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,8 +31,8 @@ def effort(t, Ee, Ef) -> float:
     return float(cycle_duration(t) / t.size * np.sum(Ee * Ee + Ef * Ef))
 
 
-@dataclass(frozen=True, eq=False)
-class OptimalActivations:
+@dataclass(frozen=True, eq=False, repr=False)
+class OptimalActivations(Reported):
     """Activation time courses from one of the problems, with their checks.
 
     Attributes
@@ -149,7 +151,7 @@ class OptimalActivations:
             text += " (cycle UNSTABLE)"
         return text
 
-    def require_converged(self) -> "OptimalActivations":
+    def require_converged(self) -> OptimalActivations:
         """Return self if converged, else raise ``OptimisationError``."""
         if not self.converged:
             raise OptimisationError(f"{self.method}: IPOPT stopped with {self.status} after "
@@ -188,8 +190,8 @@ class OptimalActivations:
         return f"<OptimalActivations {self.method} of {self.model!r}: {self.verdict}>"
 
 
-@dataclass(frozen=True, eq=False)
-class EffortComparison:
+@dataclass(frozen=True, eq=False, repr=False)
+class EffortComparison(Reported):
     """Effort and stability of (a) the paper's minimal solution, (b) the frozen-time optimum,
     (c) the Floquet optimum on one cycle.
 
@@ -206,7 +208,13 @@ class EffortComparison:
               "frozen_time": "(b) frozen-time optimum (Eq. 1, Eq. 14)",
               "floquet": "(c) Floquet optimum"}
 
-    def as_dict(self) -> dict:
+    def summary(self) -> dict:
+        """Per solution (paper_minimum, frozen_time, floquet): valid, effort J, why not."""
+        return {name: {"valid": row["valid"], "effort": row["effort"], "reason": row["reason"]}
+                for name, row in self.rows.items()}
+
+    def to_dict(self) -> dict:
+        """Every row (``rows``), JSON-ready."""
         return {name: dict(row) for name, row in self.rows.items()}
 
     def to_markdown(self) -> str:
@@ -229,6 +237,7 @@ class EffortComparison:
 
 
 def comparison_row(sol: OptimalActivations | None, reason: str | None = None) -> dict:
+    """One row of an ``EffortComparison``: a solution's figures, or why it has none."""
     if sol is None:
         return {"valid": False, "reason": reason, "effort": None, "frozen_stable_fraction": None,
                 "multiplier_moduli": None, "spectral_radius": None, "converged": None,

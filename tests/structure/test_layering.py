@@ -1,0 +1,181 @@
+"""The runtime's layers, checked by parsing every module (README: Architecture).
+
+base (errors, config, _validate, _files, _progress, _protocol) <- kernels <- core <- dynamics <- studies
+<- report <- demo <- cli, with data (measured data) and legpress (identification) beside
+core; no SymPy or derivations at run time; matplotlib only in report/, never pyplot; no
+module imports another's private names or reads another object's private attributes.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[2] / "kneestab"
+BASE = {"errors", "config", "_validate", "_files", "_progress", "_protocol"}
+#: layer -> the layers its modules may import (besides its own)
+ALLOWED = {
+    "base": set(),
+    "kernels": {"base"},
+    "data": {"base", "kernels"},
+    "core": {"base", "kernels"},
+    "dynamics": {"base", "kernels", "core"},
+    "legpress": {"base", "kernels", "data", "dynamics.cvodes"},
+    "studies": {"base", "kernels", "core", "dynamics", "data", "legpress"},
+    "report": {"base", "kernels", "core", "dynamics", "data", "legpress", "studies"},
+    "demo": {"base", "kernels", "core", "dynamics", "data", "legpress", "studies", "report"},
+    "cli": {"base", "kernels", "core", "dynamics", "data", "legpress", "studies", "report",
+            "demo", "facade"},
+}
+#: reading these private attributes of other objects is the language's or a library's API
+PRIVATE_OK = {"_asdict", "_fields", "_replace", "_make"}
+
+
+def modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE.parent).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        yield ".".join(parts), path
+
+
+def layer_of(module: str) -> str:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return "facade"                   # kneestab/__init__.py: the public API
+    if parts[1] in BASE:
+        return "base"
+    if parts[1] == "__main__":
+        return "cli"
+    if parts[1] == "dynamics" and len(parts) > 2 and parts[2] == "cvodes":
+        return "dynamics.cvodes"
+    return parts[1]
+
+
+def allowed(source: str, target: str) -> bool:
+    if source == "facade" or source == target:
+        return True
+    if source == "dynamics.cvodes":
+        return target in ALLOWED["dynamics"] | {"dynamics"}
+    if target == "dynamics.cvodes":
+        return "dynamics.cvodes" in ALLOWED[source] or "dynamics" in ALLOWED[source] \
+            or source == "dynamics"
+    return target in ALLOWED[source]
+
+
+def imports(path: Path, module: str):
+    """(line, imported module, names) for every import in the file, relative ones resolved."""
+    tree = ast.parse(path.read_text())
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name, []
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            yield node.lineno, base, [a.name for a in node.names]
+
+
+def submodule(parent: str, name: str) -> bool:
+    path = PACKAGE.parent.joinpath(*parent.split("."), name)
+    return path.with_suffix(".py").exists() or (path / "__init__.py").exists()
+
+
+def violations():
+    for module, path in modules():
+        source = layer_of(module)
+        for line, target, names in imports(path, module):
+            where = f"{path.relative_to(PACKAGE.parent)}:{line}"
+            top = target.split(".")[0]
+            if top in ("sympy", "derivations"):
+                yield f"{where}: imports {target} (the runtime never needs SymPy)"
+            if top == "matplotlib" and source != "report":
+                yield f"{where}: imports matplotlib outside kneestab/report/"
+            if target.startswith("matplotlib.pyplot") or (target == "matplotlib"
+                                                          and "pyplot" in names):
+                yield f"{where}: imports pyplot (figures are matplotlib.figure.Figure objects)"
+            if top != "kneestab":
+                continue
+            targets = [target]
+            if target in ("kneestab",) or names and all(submodule(target, n) for n in names):
+                targets = [f"{target}.{n}" for n in names] if names else [target]
+            for t in targets:
+                if not allowed(source, layer_of(t)):
+                    yield f"{where}: {module} ({source}) imports {t} ({layer_of(t)})"
+            for n in names:
+                if n.startswith("_") and not submodule(target, n) and target != module:
+                    yield f"{where}: imports the private name {n} from {target}"
+
+
+def _own_private_names(tree) -> set[str]:
+    """Private attributes a module defines: assigned on an object, or methods and class
+    attributes of its classes."""
+    own = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            own.add(node.attr)
+        elif isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    own.add(item.name)
+                elif isinstance(item, (ast.Assign, ast.AnnAssign)):
+                    for t in (item.targets if isinstance(item, ast.Assign) else [item.target]):
+                        if isinstance(t, ast.Name):
+                            own.add(t.id)
+    return own
+
+
+def private_attribute_reads():
+    """Reads of ``obj._name`` where ``_name`` is not the module's own private attribute."""
+    for _, path in modules():
+        tree = ast.parse(path.read_text())
+        own = _own_private_names(tree)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
+                    and not node.attr.startswith("__") and node.attr not in PRIVATE_OK \
+                    and node.attr not in own:
+                yield (f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: reads "
+                       f"{ast.unparse(node)}")
+
+
+def test_imports_follow_the_layers():
+    found = list(violations())
+    assert not found, "\n".join(found)
+
+
+def test_no_private_attributes_of_other_objects():
+    found = list(private_attribute_reads())
+    assert not found, "\n".join(found)
+
+
+@pytest.mark.parametrize("module, expected", [("kneestab.core.model", "core"),
+                                              ("kneestab.errors", "base"),
+                                              ("kneestab.dynamics.cvodes", "dynamics.cvodes"),
+                                              ("kneestab", "facade")])
+def test_layer_names(module, expected):
+    assert layer_of(module) == expected
+
+
+def test_the_checker_sees_a_violation(tmp_path):
+    """A core module importing a study, SymPy and pyplot is caught (the test can fail)."""
+    bad = tmp_path / "kneestab" / "core"
+    bad.mkdir(parents=True)
+    (tmp_path / "kneestab" / "__init__.py").write_text("")
+    (bad / "__init__.py").write_text("")
+    (bad / "bad.py").write_text("import sympy\nimport matplotlib.pyplot as plt\n"
+                                "from kneestab.studies.compare import compare\n"
+                                "from kneestab.core.model import _private\n"
+                                "def f(model):\n    return model._meta\n")
+    globals()["PACKAGE"], old = tmp_path / "kneestab", PACKAGE
+    try:
+        found = "\n".join(violations()) + "\n".join(private_attribute_reads())
+    finally:
+        globals()["PACKAGE"] = old
+    for what in ("imports sympy", "matplotlib outside", "imports pyplot", "(studies)",
+                 "private name _private", "reads model._meta"):
+        assert what in found, (what, found)

@@ -1,0 +1,91 @@
+"""Every result object follows one protocol (kneestab._protocol.Reported): ``summary()`` a
+dict, ``to_dict()`` strict JSON, ``to_markdown()`` text, a one-line ``repr`` that never dumps
+an array."""
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import pkgutil
+
+import numpy as np
+import pytest
+
+import kneestab
+from kneestab._protocol import Reported
+from kneestab.errors import LegPressFitWarning
+
+
+def _all_classes():
+    for info in pkgutil.walk_packages(kneestab.__path__, "kneestab."):
+        if info.name.startswith(("kneestab.cli", "kneestab.__main__", "kneestab.demo.__main__")):
+            continue
+        module = importlib.import_module(info.name)
+        for _, cls in inspect.getmembers(module, inspect.isclass):
+            if cls.__module__ == module.__name__:
+                yield cls
+
+
+def test_every_class_with_a_summary_is_reported():
+    """No result type outside the protocol (a new one must join it)."""
+    loose = [f"{c.__module__}.{c.__name__}" for c in _all_classes()
+             if callable(getattr(c, "summary", None)) and not issubclass(c, Reported)]
+    assert not loose, loose
+
+
+@pytest.fixture(scope="module")
+def results():
+    from kneestab import data, dynamics, legpress, studies
+    from kneestab.demo import data_dir
+    from kneestab.studies import analysis, compare, cycle, sensitivity, sweeps
+    t, X, V, FG = kneestab.knee_bend(200)
+    mcr = kneestab.Model("mcr", "bi")
+    res = mcr.evaluate(X, V, FG, t=t)
+    Ef = np.full_like(X, 0.05)
+    Ee = res.FG / (res.Ge * res.fme) + res.Gf * res.fmf / (res.Ge * res.fme) * Ef
+    flo = kneestab.cycle_floquet(mcr, t, Ee, Ef, (X[0], V[0]))
+    trial = data.read_trial(data_dir() / "bends.csv")
+    press = legpress.simulate_legpress({}, 50.0, np.radians(30), 0.6, 0.8, 200.0, seed=3,
+                                       noise=(5.0, 5e-4))
+    with pytest.warns(LegPressFitWarning, match="not identifiable"):   # one trial only
+        fit = legpress.fit_legpress([press], start={"fiso_e": 15000.0})
+    hinge = kneestab.Model()
+    out = {
+        "Result": res, "ActivationRegion": kneestab.activation_region(res),
+        "FloquetResult": kneestab.floquet_multipliers(lambda s: -np.eye(2), 1.0),
+        "CycleFloquet": flo,
+        "Simulation": dynamics.simulate(mcr, t, Ee, Ef, flo.start, 0.2),
+        "Response": kneestab.perturbation_response(
+            mcr, t, Ee, Ef, flo.start, kneestab.Perturbation("X", 1e-5), cycles=2),
+        "SweepResult": sweeps.sweep(hinge, {"kuf": [0.03, 0.04]}, X[::10], V[::10], FG[::10]),
+        "Sensitivity": sensitivity.stability_sensitivities(hinge, X, V, FG, parameters=["lo"]),
+        "CycleStudy": cycle.study(mcr, res, perturbations=(), optimum=False),
+        "Comparison": compare.compare(t, X, V, FG, sweeps=False, dynamics=False),
+        "Analysis": analysis.analyze(trial, mcr),
+        "LegPressFit": fit, "TrialFit": fit.trials[0],
+    }
+    out["VariantComparison"] = out["Comparison"].variants[0]
+    out["Kinematics"] = out["Analysis"].kinematics
+    out["ForceConsistency"] = out["Kinematics"].consistency
+    out["Agreement"] = out["Analysis"].agreements[0]
+    small = kneestab.knee_bend(120, mean=0.82, amplitude=0.03)
+    out["OptimalActivations"] = studies.optimal.frozen_time_closed_form(mcr, *small,
+                                                                        verify=False)
+    return out
+
+
+@pytest.mark.parametrize("name", ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet",
+                                  "Simulation", "Response", "SweepResult", "Sensitivity",
+                                  "CycleStudy", "Comparison", "VariantComparison", "Analysis",
+                                  "LegPressFit", "TrialFit", "Kinematics", "ForceConsistency",
+                                  "Agreement", "OptimalActivations"])
+def test_protocol(results, name):
+    obj = results[name]
+    assert isinstance(obj, Reported) and type(obj).__name__.endswith(name)
+    summary = obj.summary()
+    assert isinstance(summary, dict) and summary
+    json.dumps(obj.to_dict(), allow_nan=False)          # strict JSON
+    text = obj.to_markdown()
+    assert isinstance(text, str) and text.startswith(("|", "```"))
+    shown = repr(obj)
+    assert "\n" not in shown and len(shown) < 400 and "array(" not in shown, shown
