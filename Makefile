@@ -20,7 +20,7 @@ build: install            ## compile the generated kernels into the per-user cac
 
 test: build               ## lint, then all tests on every core (includes the generated/ <-> derivations/ sync check)
 	$(PY) -m ruff check .
-	$(PY) -m pytest -n auto
+	$(PY) -m pytest -n auto --dist loadfile
 
 demo: build               ## the whole method on the shipped synthetic subject: fit -> analyze -> compare
 	$(PY) -m kneestab demo --out $(OUT)/demo

@@ -8,7 +8,7 @@ activations), N = 10³, 10⁵, 10⁶ samples:
   (b) the same with ``KNEESTAB_THREADS=1``
   (c) ``Model.evaluate`` with CasADi's interpreter (a worker process, KNEESTAB_BACKEND=interpreter)
   (d) ``sympy.lambdify`` of the very same SymPy programs (NumPy, cse=True, same Newton)
-  (e) the hand-written NumPy version (bench/handwritten_numpy.py)
+  (e) the hand-written NumPy version (tests/reference/handwritten_numpy.py)
   (f) the hand-written plain scalar C loop (bench/plain_c.c, one core)
 
 The MCR/hinge time ratio at 10⁶ is checked against the issue's target (MCR within 3x).
@@ -44,12 +44,12 @@ REPO = BENCH.parent
 sys.path.insert(0, str(BENCH))
 sys.path.insert(1, str(REPO))  # derivations/ (the lambdify contender)
 
-import handwritten_numpy as hn  # noqa: E402
 import plain_c  # noqa: E402
 
 import kneestab  # noqa: E402
 from kneestab import kernels as ks_backend  # noqa: E402
 from kneestab._files import atomic_write_text  # noqa: E402
+from tests.reference import handwritten_numpy as hn  # noqa: E402
 
 SIZES = [10**3, 10**5, 10**6]
 REPEATS = {10**3: 5, 10**5: 5, 10**6: 5}
@@ -296,7 +296,7 @@ MEMORY_SCRIPT = r"""
 import gc, json, sys, tracemalloc
 import kneestab
 sys.path.insert(0, sys.argv[2])
-import handwritten_numpy as hn
+from tests.reference import handwritten_numpy as hn
 
 def status(key):
     with open("/proc/self/status") as fh:
@@ -338,7 +338,7 @@ print(json.dumps(out))
 
 
 def run_memory(n=10**6) -> dict:
-    done = subprocess.run([PY, "-c", MEMORY_SCRIPT, str(n), str(BENCH)], capture_output=True,
+    done = subprocess.run([PY, "-c", MEMORY_SCRIPT, str(n), str(REPO)], capture_output=True,
                           text=True, env=child_env(), timeout=600)
     if done.returncode != 0:
         raise RuntimeError("memory measurement failed:\n" + done.stderr[-3000:])

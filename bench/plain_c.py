@@ -10,10 +10,12 @@ import os
 import shutil
 import subprocess
 import tempfile
+import weakref
 from pathlib import Path
 
-import handwritten_numpy as hn
 import numpy as np
+
+from tests.reference import handwritten_numpy as hn
 
 SOURCE = Path(__file__).resolve().with_name("plain_c.c")
 CFLAGS = ["-O2", "-fPIC", "-shared"]
@@ -47,6 +49,8 @@ class PlainC:
         if cc is None:
             raise RuntimeError("no C compiler found (set CC or install gcc)")
         self._tmp = tempfile.TemporaryDirectory(prefix="kneestab-plain-c-")
+        # removed with this object (explicitly: an implicit clean-up is a ResourceWarning)
+        weakref.finalize(self, self._tmp.cleanup)
         lib = Path(self._tmp.name, "plain_c.so")
         cmd = cc + CFLAGS + [str(SOURCE), "-o", str(lib), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True)

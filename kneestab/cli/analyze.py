@@ -6,6 +6,7 @@ import sys
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab analyze``."""
     parser.add_argument("trial", help="knee-bend trial (.csv or .c3d)")
     parser.add_argument("--knee", choices=("hinge", "mcr"), help="knee model (default: the "
                         "parameter file's, else hinge)")
@@ -31,6 +32,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab analyze``; returns the exit status."""
     from kneestab.data import read_trial
     from kneestab.errors import InputError
     from kneestab.report.analysis import write_report

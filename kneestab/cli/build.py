@@ -7,6 +7,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab build``; returns the exit status."""
     from kneestab.kernels import artefacts, backend_for, dynamics_for
     for variant in artefacts().variants:
         be = backend_for(variant)

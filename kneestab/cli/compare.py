@@ -7,6 +7,7 @@ LABEL = "compare: variant studies"
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab compare``."""
     parser.add_argument("--out", default="out/compare",
                         help="output folder (default out/compare)")
     parser.add_argument("--samples", type=int, default=600,
@@ -26,6 +27,7 @@ def progress(done: int, total: int, message: str) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab compare``; returns the exit status."""
     import numpy as np
 
     from kneestab.errors import InputError

@@ -6,6 +6,7 @@ from pathlib import Path
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab demo``."""
     parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     parser.add_argument("--samples", type=int, default=400,
                         help="samples over one default knee bend in the comparison")
@@ -17,6 +18,7 @@ def say(done: int, total: int, message: str) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab demo``; returns the exit status."""
     from kneestab import demo
 
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)

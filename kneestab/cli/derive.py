@@ -7,6 +7,7 @@ from pathlib import Path
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab derive``."""
     parser.add_argument("out", nargs="*", help="output folder (default: generated/)")
 
 
@@ -17,6 +18,7 @@ def source_root() -> Path:
 
 
 def run(args) -> int:
+    """Run ``kneestab derive``; returns the exit status."""
     import subprocess
 
     from kneestab.errors import KneestabError

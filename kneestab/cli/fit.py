@@ -6,6 +6,7 @@ import sys
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab fit``."""
     parser.add_argument("trials", nargs="+", help="leg-press trials (.csv or .c3d)")
     parser.add_argument("--params", help="parameter file with the subject's hinge geometry "
                         "(lo, lu, ko, ku, r) and optional starting values")
@@ -15,6 +16,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab fit``; returns the exit status."""
     from kneestab import legpress
     from kneestab.data import LegPressTrial, read_params, read_trial
     from kneestab.errors import InputError

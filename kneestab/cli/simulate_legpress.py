@@ -5,6 +5,7 @@ from pathlib import Path
 
 
 def add_arguments(parser) -> None:
+    """The options of ``kneestab simulate-legpress``."""
     parser.add_argument("--load", type=float, default=85.0, help="load mass (kg, default 85)")
     parser.add_argument("--inclination-deg", type=float, default=90.0,
                         help="inclination of the sledge (deg, default 90: vertical)")
@@ -22,6 +23,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Run ``kneestab simulate-legpress``; returns the exit status."""
     import math
 
     from kneestab import legpress

@@ -9,12 +9,11 @@ the prediction) estimates that delay.
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 from dataclasses import dataclass
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.errors import InputError
 
 #: EMG channel names that belong to the knee extensor or flexor (substring, lower case)

@@ -19,14 +19,13 @@ Every bad input raises :class:`kneestab.InputError` naming the argument.
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab._validate import positive
 from kneestab.errors import InputError
 

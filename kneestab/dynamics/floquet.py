@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kneestab._validate import finite, positive, state
 from kneestab._protocol import Reported
+from kneestab._validate import finite, positive, state
 from kneestab.dynamics import cvodes
 from kneestab.dynamics.activations import Activations
 from kneestab.dynamics.simulate import equation_of_motion

@@ -2,14 +2,13 @@
 notes) and ``TrialFit`` (one trial's measured and simulated courses, fit quality)."""
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.legpress.identifiability import CONFIDENCE
 from kneestab.legpress.model import parameter_info
 

@@ -59,7 +59,7 @@ def markdown(analysis) -> str:
 
 def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
     """Predicted activations and normalised EMG over the trial, one panel per group."""
-    fig, axes = subplots(2, 1, figsize=(10, 6), sharex=True, constrained_layout=True)
+    fig, axes = subplots(2, 1, figsize=(10, 6), sharex=True)
     t = result.t
     for ax, group, name in ((axes[0], "extensor", "Ee"), (axes[1], "flexor", "Ef")):
         pred = getattr(result, name)
@@ -79,7 +79,7 @@ def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
 
 def consistency_figure(kin, title: str | None = None):
     """Measured FG against m (Xddot + g) from the markers (the consistency check)."""
-    fig, ax = subplots(figsize=(9, 3.5), constrained_layout=True)
+    fig, ax = subplots(figsize=(9, 3.5))
     ax.plot(kin.t, kin.FG, lw=1, label="FG measured (filtered)")
     ax.plot(kin.t, kin.FG_model, lw=1, label="m (Ẍ + g) from the markers")
     ax.set_xlabel("t (s)")

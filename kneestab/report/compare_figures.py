@@ -11,8 +11,8 @@ from kneestab.report.figures import shade_spans, subplots
 
 def eigenvalue_figure(comparison):
     """Re and Im of both eigenvalues over the cycle for the four variants (paper Fig. 6)."""
-    fig, axes = subplots(len(comparison.variants), 1, figsize=(9, 2.3 * len(comparison.variants)),
-                             sharex=True, constrained_layout=True)
+    n = len(comparison.variants)
+    fig, axes = subplots(n, 1, figsize=(9, 2.3 * n), sharex=True)
     for ax, v in zip(np.atleast_1d(axes), comparison.variants):
         r = v.result
         ax.plot(r.t, r.eig[:, 0].real, label=r"Re $\lambda_1$")
@@ -35,8 +35,7 @@ def eigenvalue_figure(comparison):
 
 def activation_figure(comparison):
     """Minimal activations Ee, Ef of the four variants over the cycle."""
-    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True,
-                             constrained_layout=True)
+    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
     for ax, v in zip(axes.ravel(), comparison.variants):
         r = v.result
         ax.plot(r.t, r.Ee, label="$E_e$")
@@ -56,8 +55,7 @@ def uncertain_sweeps_figure(comparison):
     per parameter kind, one line per variant)."""
     kinds = {"flexion_opt_e": "extensor optimum flexion", "flexion_opt_f": "flexor optimum flexion",
              "plateau_extensor": "extensor plateau width / default"}
-    fig, axes = subplots(1, len(kinds) + 1, figsize=(4.2 * (len(kinds) + 1), 3.8),
-                             constrained_layout=True, sharey=True)
+    fig, axes = subplots(1, len(kinds) + 1, figsize=(4.2 * (len(kinds) + 1), 3.8), sharey=True)
     for v in comparison.variants:
         for ax, (name, label) in zip(axes, kinds.items()):
             r = v.sweeps[name]
@@ -85,7 +83,7 @@ def uncertain_sweeps_figure(comparison):
 def multiplier_figure(studies: dict):
     """Floquet multipliers of each variant's cycle in the complex plane, with the unit
     circle (inside: the cycle is asymptotically stable). ``studies``: label -> CycleStudy."""
-    fig, ax = subplots(figsize=(6.5, 5.5), constrained_layout=True)
+    fig, ax = subplots(figsize=(6.5, 5.5))
     phi = np.linspace(0, 2 * np.pi, 361)
     ax.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8, label="unit circle")
     radii = [1.0]
@@ -125,7 +123,7 @@ def perturbation_figure(studies: dict):
     if any(s.optimal_responses for s in studies.values()):
         rows.append(("Floquet optimum", "optimal_responses"))
     fig, axes = subplots(len(rows), n, figsize=(3.6 * n, 3.4 * len(rows)), sharey=True,
-                             squeeze=False, constrained_layout=True)
+                         squeeze=False)
     for row, (what, attr) in zip(axes, rows):
         for ax, (label, s) in zip(row, studies.items()):
             if not getattr(s, attr):
@@ -147,8 +145,7 @@ def perturbation_figure(studies: dict):
 
 def regions_figure(comparison):
     """The region of stabilising flexor activations over the cycle, one panel per variant."""
-    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True,
-                             constrained_layout=True)
+    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
     for ax, v in zip(axes.ravel(), comparison.variants):
         res = v.result
         region = activation_region(res)

@@ -19,10 +19,9 @@ from kneestab._files import atomic_write_bytes
 from kneestab.core import ActivationRegion, activation_region, runs
 
 
-def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, constrained_layout: bool = True,
-             **kwargs):
-    """``(Figure, axes)`` like ``pyplot.subplots``, without pyplot."""
-    fig = Figure(figsize=figsize, layout="constrained" if constrained_layout else None)
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, **kwargs):
+    """``(Figure, axes)`` like ``pyplot.subplots``, without pyplot (constrained layout)."""
+    fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
@@ -44,7 +43,7 @@ def trajectory_figure(res, title: str | None = None):
     """X, V, FG; Ge, Gf vs X; Ee, Ef; Re(lambda) over the cycle (unstable spans shaded)."""
     t = res.t if res.t is not None else np.arange(len(res))
     tlabel = "t (s)" if res.t is not None else "sample"
-    fig, axes = subplots(2, 2, figsize=(11, 7.5), constrained_layout=True)
+    fig, axes = subplots(2, 2, figsize=(11, 7.5))
     ax = axes[0, 0]
     ax.plot(t, res.X, label="X (m)")
     ax.plot(t, res.V, label="V (m/s)")
@@ -94,8 +93,7 @@ def trajectory_figure(res, title: str | None = None):
 
 def geometric_functions_figure(models):
     """Ge and Gf against X for each knee (paper Figs. 1-2)."""
-    fig, axes = subplots(1, len(models), figsize=(5.5 * len(models), 4),
-                             constrained_layout=True)
+    fig, axes = subplots(1, len(models), figsize=(5.5 * len(models), 4))
     for ax, model in zip(np.atleast_1d(axes), models):
         lo, hi = model.valid_range
         X = np.linspace(lo + 1e-3 * (hi - lo), hi - 0.01 * (hi - lo), 400)
@@ -118,7 +116,7 @@ def fourbar_figure(model, flexion_degrees=(1, 20, 40, 60, 80, 100)):
     X = np.linspace(lo, hi, 300)
     path = model.kinematics(X)
     flex = np.degrees(path["flexion"])
-    fig, ax = subplots(figsize=(7, 7), constrained_layout=True)
+    fig, ax = subplots(figsize=(7, 7))
     p = model.params
     Af = np.array([p["acl_femur_x"], p["acl_femur_y"]])
     Pf = np.array([p["pcl_femur_x"], p["pcl_femur_y"]])
@@ -153,7 +151,7 @@ def region_figure(res, region: ActivationRegion | None = None, title: str | None
     """The admissible Ef interval over the cycle with the minimal solution."""
     region = region or activation_region(res)
     t = res.t if res.t is not None else np.arange(len(res))
-    fig, ax = subplots(figsize=(9, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(9, 4))
     ax.fill_between(t, region.Ef_low, region.Ef_high, where=region.exists, color="tab:green",
                     alpha=0.3, step="mid", label="stabilising Ef (Ee from Eq. 1)")
     ax.plot(t, np.where(res.feasible, res.Ef, np.nan), "k-", lw=1, label="minimal solution")

@@ -13,8 +13,7 @@ from kneestab.report.figures import subplots
 def legpress_figure(fit, title: str | None = None):
     """Measured vs simulated force and leg extension per trial (one row per trial)."""
     n = max(len(fit.trials), 1)
-    fig, axes = subplots(n, 2, figsize=(11, 2.4 * n + 0.8), squeeze=False,
-                             constrained_layout=True)
+    fig, axes = subplots(n, 2, figsize=(11, 2.4 * n + 0.8), squeeze=False)
     for row, tr in zip(axes, fit.trials):
         ax = row[0]
         ax.plot(tr.t, tr.F, ".", ms=2, color="0.55", label="measured")

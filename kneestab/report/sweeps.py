@@ -48,7 +48,7 @@ def _map_2d(result, title: str):
     frac = result.fraction_stable_and_feasible[np.ix_(ix, iy)]
     whole = result.whole_cycle_stable_and_feasible[np.ix_(ix, iy)]
     bad = ~result.ok[np.ix_(ix, iy)]
-    fig, ax = subplots(figsize=(7.5, 6), constrained_layout=True)
+    fig, ax = subplots(figsize=(7.5, 6))
     cmap = colormaps["viridis"].with_extremes(bad="0.75")
     mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(frac).T, cmap=cmap,
                          vmin=0.0, vmax=1.0, shading="flat")
@@ -79,7 +79,7 @@ def _line_1d(result, title: str):
         name, xlabel = None, "parameter set"
     order = np.argsort(x, kind="stable")
     x = x[order]
-    fig, ax = subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    fig, ax = subplots(figsize=(7.5, 4.8))
     for metric, label in (("fraction_stable", "stable"), ("fraction_feasible", "feasible"),
                           ("fraction_stable_and_feasible", "stable and feasible")):
         ax.plot(x, getattr(result, metric).ravel()[order], marker="o", ms=3, label=label)

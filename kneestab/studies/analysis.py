@@ -9,12 +9,11 @@ recording) is a warning in the report, not silence.
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.core import Result
 from kneestab.data.emg import Agreement, compare_emg
 from kneestab.data.processing import (

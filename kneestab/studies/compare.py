@@ -8,13 +8,12 @@ influence of co-activation. ``write_report`` writes JSON, Markdown and figures.
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from kneestab._progress import report
+from kneestab._protocol import Reported
 from kneestab.core import Model, cycle_duration, extensor_for_flexor, finite_range, knee_bend, runs
 from kneestab.errors import InputError, ParameterError
 from kneestab.kernels import artefacts

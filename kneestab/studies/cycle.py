@@ -13,12 +13,11 @@ otherwise the nearest valid activation to it.
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.core import activation_region, extensor_for_flexor
 from kneestab.dynamics import (
     CycleFloquet,

@@ -41,14 +41,13 @@ crossing contributes; without it dPhi/dp is off by 2-10 % on the default knee be
 """
 from __future__ import annotations
 
-from kneestab._files import jsonable
-from kneestab._protocol import Reported
-
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneestab._files import jsonable
+from kneestab._protocol import Reported
 from kneestab.dynamics import Activations, cvodes, cycle_floquet, equation_of_motion
 from kneestab.dynamics.cvodes import forward_jacobian
 from kneestab.errors import InputError, IntegrationError, ParameterError

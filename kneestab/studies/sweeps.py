@@ -37,8 +37,6 @@ Examples
 """
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 import itertools
 import math
 import time
@@ -48,6 +46,7 @@ import numpy as np
 
 from kneestab._files import jsonable
 from kneestab._progress import ProgressFn, report
+from kneestab._protocol import Reported
 from kneestab.core import runs
 from kneestab.errors import InputError, ParameterError, RangeError
 

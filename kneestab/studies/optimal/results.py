@@ -4,13 +4,12 @@ checks) and ``EffortComparison`` ((a) the paper's minimal solution, (b) the froz
 cycle."""
 from __future__ import annotations
 
-from kneestab._protocol import Reported
-
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from kneestab._protocol import Reported
 from kneestab.core import cycle_duration
 from kneestab.errors import OptimisationError
 

@@ -76,5 +76,5 @@ def test_readme_parameter_table_is_current():
     from pathlib import Path
 
     from kneestab.report import parameter_table
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     assert parameter_table() in readme

@@ -30,12 +30,12 @@ def test_a_killed_writer_leaves_a_whole_file(tmp_path, delay):
     target = tmp_path / "report.bin"
     size = 20_000_000
     atomic_write_bytes(target, b"O" * size)           # the old file
-    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(target), str(size)],
-                            stdout=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "ready"
-    time.sleep(delay)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+    with subprocess.Popen([sys.executable, "-c", WRITER, str(target), str(size)],
+                          stdout=subprocess.PIPE, text=True) as proc:
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
     data = target.read_bytes()
     assert len(data) == size and data in (b"O" * size, b"A" * size, b"B" * size)
 

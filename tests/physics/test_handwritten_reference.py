@@ -1,6 +1,6 @@
 """The compiled kernels against an independent hand-written NumPy version (bench/).
 
-``bench/handwritten_numpy.py`` writes the hinge / monoarticular pipeline out by hand from
+``tests/reference/handwritten_numpy.py`` writes the hinge / monoarticular pipeline out by hand from
 the README (Eq. 3-4 with hand-derived X-derivatives, Hill constants via kappa, trapezoid,
 S, B, a1, a2, minimal activations, eigenvalues). Here it is first checked on its own (facts
 of the README, finite differences, eigenvalue identities), then compared field by field with
@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 
 import kneestab
+from tests.reference import handwritten_numpy as hn
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-import handwritten_numpy as hn  # noqa: E402
-import plain_c  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+import plain_c  # noqa: E402  (the benchmark's plain C loop, checked against the reference)
 
 RTOL = 1e-9
 ATOL_REL = 1e-12   # atol = ATOL_REL * magnitude of the field over the samples

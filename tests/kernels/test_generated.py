@@ -16,7 +16,7 @@ import kneestab
 from kneestab import ArtefactError
 from kneestab import kernels as backend
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GENERATED = ROOT / "generated"
 
 
