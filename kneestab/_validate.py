@@ -80,31 +80,40 @@ def integer(name: str, value, low: int | None = None, high: int | None = None) -
     return int(value)
 
 
-def arrays_1d(arrays: Mapping[str, object], first: str | None = None) -> dict[str, np.ndarray]:
-    """Equal-length, finite, real 1-D float64 arrays; ``InputError`` naming the array, the
-    index and the value otherwise. ``first``: the name the lengths are compared with
-    (default the first given)."""
-    out, n, ref = {}, None, first
+def vector(name: str, x, *, min_size: int = 1) -> np.ndarray:
+    """``x`` as a finite, real 1-D float64 array of at least ``min_size`` samples;
+    ``InputError`` naming ``name``, the index and the value otherwise."""
+    if np.iscomplexobj(x):
+        raise InputError(f"{name} must be real, got complex values")
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a 1-D array of numbers, got {type(x).__name__}"
+                         ) from None
+    if a.ndim != 1:
+        raise InputError(f"{name} must be 1-D, got shape {a.shape}")
+    if a.size == 0:
+        raise InputError(f"{name} is empty")
+    if a.size < min_size:
+        raise InputError(f"{name} has {a.size} samples; at least {min_size} are needed")
+    ok = np.isfinite(a)
+    if not ok.all():
+        i = int(np.argmax(~ok))
+        raise InputError(f"{name}[{i}] = {a[i]} is not finite")
+    return a
+
+
+def arrays_1d(arrays: Mapping[str, object]) -> dict[str, np.ndarray]:
+    """Equal-length ``vector``s; ``InputError`` naming the array that differs in length from
+    the first."""
+    out, first = {}, None
     for name, value in arrays.items():
-        if np.iscomplexobj(value):
-            raise InputError(f"{name} must be real, got complex values")
-        try:
-            a = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError(f"{name} must be a 1-D array of numbers, got {type(value).__name__}"
-                             ) from None
-        if a.ndim != 1:
-            raise InputError(f"{name} must be 1-D, got shape {a.shape}")
-        if a.size == 0:
-            raise InputError(f"{name} is empty")
-        if n is None:
-            n, ref = a.size, ref or name
-        elif a.size != n:
-            raise InputError(f"{name} has length {a.size}, but {ref} has length {n}")
-        ok = np.isfinite(a)
-        if not ok.all():
-            i = int(np.argmax(~ok))
-            raise InputError(f"{name}[{i}] = {a[i]} is not finite")
+        a = vector(name, value)
+        if first is None:
+            first = name
+        elif a.size != out[first].size:
+            raise InputError(f"{name} has length {a.size}, but {first} has length "
+                             f"{out[first].size}")
         out[name] = a
     return out
 

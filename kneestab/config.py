@@ -8,6 +8,7 @@
 ``KNEESTAB_THREADS`` a positive integer: at most this many threads per kernel call (default:
                     every core)
 ``CC``              the C compiler command (default ``cc``, then ``gcc``, on ``PATH``)
+``XDG_CACHE_HOME``  where the default cache folder goes (``$XDG_CACHE_HOME/kneestab``)
 ==================  =========================================================================
 
 Each function reads the variable when called, so a change (a test, a notebook) takes effect on
@@ -58,6 +59,11 @@ def cache_setting() -> Path | None:
     """``KNEESTAB_CACHE`` as a path, None when unset."""
     text = _get("KNEESTAB_CACHE")
     return Path(text).expanduser() if text else None
+
+
+def xdg_cache_home() -> str | None:
+    """``XDG_CACHE_HOME`` (the user's cache folder by the XDG convention), None when unset."""
+    return _get("XDG_CACHE_HOME") or None
 
 
 def compiler() -> list[str] | None:

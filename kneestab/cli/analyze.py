@@ -81,7 +81,8 @@ def _model_from(args):
 
 
 def _mvc_amplitudes(args, muscles) -> dict:
-    from kneestab.data import mvc_amplitude, read_trial
+    from kneestab.data import read_trial
+    from kneestab.data.emg import mvc_amplitude
     from kneestab.errors import InputError
     out = {}
     for item in args.mvc or []:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from kneestab._validate import suggestion
 from kneestab.core.model import variant_metadata
+from kneestab.errors import InputError
 
 
 def latex_names(knee: str = "hinge", flexor: str = "mono") -> list[str]:
@@ -19,6 +20,6 @@ def latex(name: str, knee: str = "hinge", flexor: str = "mono") -> str:
     """
     conds = variant_metadata(knee, flexor)["latex"]
     if name not in conds:
-        raise KeyError(f"no LaTeX condition {name!r}{suggestion(name, conds)}; available: "
+        raise InputError(f"no LaTeX condition {name!r}{suggestion(name, conds)}; available: "
                        f"{', '.join(conds)}")
     return conds[name]

@@ -1,11 +1,11 @@
 """The region of stabilising activations at each instant (beyond the paper's minimum).
 
-With the extensor activation eliminated by Eq. 1, Ee(Ef) = p + q Ef
-(``kneestab.core.activation``: p = FG/(Ge fme), q = Gf fmf/(Ge fme)), every condition is
-linear in Ef:
+With the extensor activation eliminated by Eq. 1, Ee(Ef) = (FG + Gf fmf Ef)/(Ge fme)
+(``kneestab.core.activation``), every condition is linear in Ef:
 
 - 0 <= Ef <= 1 and 0 <= Ee(Ef) <= 1 (Eq. 1's reproducing interval);
-- Eq. 14 with the stiffness margin k: Ee S - Ef B <= -k, i.e. Ef (q S - B) <= -k - p S.
+- Eq. 14 with the stiffness margin k: Ee S - Ef B <= -k, i.e.
+  Ef (Gf fmf S/(Ge fme) - B) <= -k - FG S/(Ge fme).
 
 So the admissible flexor activations form one interval [Ef_low, Ef_high] per instant (empty
 where low > high). The minimal solution of Eq. 15-16 is its lower end wherever it exists.
@@ -53,11 +53,11 @@ def activation_region(res) -> ActivationRegion:
     k = res.model.params["stiffness_margin"]
     eq1 = extensor_for_flexor(res)
     low, high = eq1.interval()          # both activations in [0, 1]
-    p, q = eq1.p, eq1.q
+    ge, gf, FG = eq1.ge, eq1.gf, eq1.FG
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # Eq. 14 with margin, Ee S - Ef B <= -k with Ee = p + q Ef: c Ef <= d
-        c = q * res.S - res.B
-        d = -k - p * res.S
+        # Eq. 14 with margin, Ee S - Ef B <= -k with Ee = (FG + gf Ef)/ge: c Ef <= d
+        c = gf * res.S / ge - res.B
+        d = -k - FG * res.S / ge
         high = np.where(c > 0, np.minimum(high, d / c), high)
         low = np.where(c < 0, np.maximum(low, d / c), low)
         # a huge FG overflows d/c to inf or NaN: only NaN needs saying (inf empties the region)

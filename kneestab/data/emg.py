@@ -1,8 +1,9 @@
-"""Predicted activations beside measured EMG (the paper's §2.1 and Fig. 7, extended).
+"""EMG: linear envelopes, MVC normalisation, and the predicted activations beside them (the
+paper's §2.1 and Fig. 7, extended).
 
 The model predicts the extensor and flexor activations Ee, Ef (fractions of full activation)
-from mechanics alone; the EMG envelope normalised to a maximum voluntary contraction (%MVC,
-``kneestab.data.processing``) measures them. Agreement per muscle: Pearson's r, the RMS
+from mechanics alone; the EMG envelope (full-wave rectified, zero-lag low-pass) normalised to a
+maximum voluntary contraction (%MVC) measures them. Agreement per muscle: Pearson's r, the RMS
 difference (in activation units, %MVC / 100) and the lag that maximises the correlation. EMG
 precedes the force it causes by the electromechanical delay, so a positive lag (EMG leading
 the prediction) estimates that delay.
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kneestab._protocol import Reported
+from kneestab._validate import positive, vector
+from kneestab.data.processing import CUTOFF_EMG, butterworth, sampling_rate, zero_lag
 from kneestab.errors import InputError
 
 #: EMG channel names that belong to the knee extensor or flexor (substring, lower case)
@@ -117,3 +120,97 @@ def compare_emg(result, percent_mvc: dict, groups: dict | None = None,
                         np.nan)
         out.append(agreement(result.t, pred, emg, muscle, group, max_lag))
     return out
+
+
+# --- envelopes and MVC normalisation --------------------------------------------------------------------------------
+def emg_envelope(emg, rate: float, cutoff: float = CUTOFF_EMG, *, order: int = 4,
+                 highpass: float | None = None) -> np.ndarray:
+    """Linear envelope of raw EMG (V): remove the mean, optionally high-pass at ``highpass``
+    Hz (zero-lag, removes movement artefacts; e.g. 20), full-wave rectify, zero-lag low-pass
+    at ``cutoff`` Hz. For a zero-mean carrier of standard deviation s(t) with Gaussian
+    amplitude distribution the envelope is s(t) * sqrt(2 / pi). Not clipped at 0.
+    """
+    x = vector("emg", emg)
+    x = x - x.mean()
+    if highpass is not None:
+        sos = butterworth("highpass", rate, highpass, order)
+        x = zero_lag(sos, x, float(rate), float(highpass), "emg")
+    sos = butterworth("lowpass", rate, cutoff, order)
+    return zero_lag(sos, np.abs(x), float(rate), float(cutoff), "emg")
+
+
+def best_interval(envelope, rate: float, duration: float, *, t0: float = 0.0
+                  ) -> tuple[float, float]:
+    """The window (start, stop) in s of length ``duration`` with the highest mean envelope
+    (the plateau of a maximum voluntary contraction)."""
+    env = vector("envelope", envelope)
+    rate, duration = positive("rate", rate), positive("duration", duration)
+    w = int(round(duration * rate)) + 1
+    if w > env.size:
+        raise InputError(f"duration {duration:g} s is longer than the recording "
+                         f"({(env.size - 1) / rate:g} s)")
+    c = np.concatenate([[0.0], np.cumsum(env)])
+    means = (c[w:] - c[:-w]) / w
+    i = int(np.argmax(means))
+    return (t0 + i / rate, t0 + (i + w - 1) / rate)
+
+
+def mvc_amplitude(mvc_emg, rate: float, interval, *, cutoff: float = CUTOFF_EMG,
+                  order: int = 4, highpass: float | None = None, t0: float = 0.0) -> float:
+    """Mean amplitude (V) of a maximum-voluntary-contraction recording over an interval, as the
+    paper normalises EMG: the envelope (:func:`emg_envelope`, same options as for the trial)
+    averaged over ``interval`` - the integral of the rectified signal over the interval
+    divided by its duration, up to the envelope's smoothing at the interval's ends.
+
+    ``interval``: ``(start, stop)`` in s on the recording's time base (sample k at
+    ``t0 + k / rate``), or a duration in s: then the window of that length with the highest
+    mean (:func:`best_interval`).
+    """
+    env = emg_envelope(mvc_emg, rate, cutoff, order=order, highpass=highpass)
+    rate = float(rate)
+    if np.isscalar(interval):
+        interval = best_interval(env, rate, interval, t0=t0)
+    try:
+        start, stop = (float(v) for v in interval)
+    except (TypeError, ValueError):
+        raise InputError(f"interval must be (start, stop) in s or a duration, got {interval!r}"
+                         ) from None
+    times = t0 + np.arange(env.size) / rate
+    if not (start < stop and start >= times[0] - 0.5 / rate and stop <= times[-1] + 0.5 / rate):
+        raise InputError(f"interval ({start:g}, {stop:g}) s must be increasing and lie within "
+                         f"the recording [{times[0]:g}, {times[-1]:g}] s")
+    keep = (times >= start - 1e-9) & (times <= stop + 1e-9)
+    if keep.sum() < 2:
+        raise InputError(f"interval ({start:g}, {stop:g}) s holds fewer than two samples")
+    amplitude = float(env[keep].mean())
+    if not amplitude > 0:
+        raise InputError("the MVC recording has no amplitude in the interval")
+    return amplitude
+
+
+def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
+    """EMG envelope as **percent** of the MVC amplitude (%MVC): 100 * envelope / mvc.
+
+    Use the same envelope options (cut-off, high-pass) for the trial and the MVC recording.
+    """
+    env = vector("envelope", envelope)
+    mvc = positive("mvc_amplitude", mvc_amplitude)
+    with np.errstate(over="ignore"):
+        out = 100.0 * env / mvc
+    if not np.isfinite(out).all():
+        raise InputError(f"mvc_amplitude = {mvc:g} V is too small for the envelope (up to "
+                         f"{np.abs(env).max():g} V): the %MVC overflows")
+    return out
+
+
+def percent_mvc(trial, mvc: dict, *, cutoff: float = CUTOFF_EMG, order: int = 4,
+                highpass: float | None = None) -> dict[str, np.ndarray]:
+    """%MVC envelope of every EMG channel of ``trial``, ``mvc`` = {muscle: MVC amplitude (V)}
+    from :func:`mvc_amplitude`."""
+    rate = sampling_rate(trial.t)
+    missing = [m for m in trial.emg if m not in mvc]
+    if missing:
+        raise InputError(f"no MVC amplitude for muscle(s) {', '.join(missing)}; "
+                         f"given: {', '.join(mvc) or '(none)'}")
+    return {m: normalise_emg(emg_envelope(x, rate, cutoff, order=order, highpass=highpass),
+                             mvc[m]) for m, x in trial.emg.items()}

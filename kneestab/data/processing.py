@@ -1,4 +1,4 @@
-"""Processing of measured trials: filtering, differentiation, force consistency, cycles, EMG.
+"""Processing of measured trials: filtering, differentiation, force consistency, cycles.
 
 Typical use (README: Measured trials)::
 
@@ -8,14 +8,13 @@ Typical use (README: Measured trials)::
     result = Model().evaluate(kin.X, kin.V, kin.FG, t=kin.t)
     cycles = detect_cycles(kin.t, kin.X)           # [(i0, i1), ...] between deepest points
     stats = mean_sd(cycle_features(kin.t, kin.X, cycles))
-    env = emg_envelope(trial.emg["vl"], trial.rate)
-    pct = normalise_emg(env, mvc_amplitude(mvc.emg["vl"], mvc.rate, (1.0, 2.0), t0=mvc.t[0]))
 
 Filters are zero-lag: a Butterworth low-pass of ``order`` run forward and backward
 (``scipy.signal.sosfiltfilt``). The combined response is |H|^2, i.e. -6 dB (not -3 dB) at
 ``cutoff`` and of effective order 2 x ``order``; ``cutoff`` is the design cut-off of one pass.
 
-Every bad input raises :class:`kneestab.InputError` naming the argument.
+EMG envelopes and MVC normalisation use the same filters (``kneestab.data.emg``). Every bad
+input raises :class:`kneestab.InputError` naming the argument.
 """
 from __future__ import annotations
 
@@ -26,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kneestab._protocol import Reported
-from kneestab._validate import positive
+from kneestab._validate import positive, vector
 from kneestab.errors import InputError
 
 #: Default cut-offs (Hz). Markers 6 Hz: knee bends run at about 1.5 Hz [paper], so X carries
@@ -41,26 +40,8 @@ CUTOFF_FORCE = 20.0
 CUTOFF_EMG = 6.0
 
 
-def _vector(name: str, x, *, min_size: int = 1) -> np.ndarray:
-    if np.iscomplexobj(x):
-        raise InputError(f"{name} must be real, got complex values")
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a 1-D array of numbers") from None
-    if a.ndim != 1:
-        raise InputError(f"{name} must be 1-D, got shape {a.shape}")
-    if a.size < min_size:
-        raise InputError(f"{name} has {a.size} samples; at least {min_size} are needed")
-    bad = ~np.isfinite(a)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputError(f"{name}[{i}] = {a[i]} is not finite")
-    return a
-
-
 def _time(t, n: int | None = None, name: str = "t") -> np.ndarray:
-    t = _vector(name, t, min_size=2)
+    t = vector(name, t, min_size=2)
     if n is not None and t.size != n:
         raise InputError(f"{name} has length {t.size}, but the signal has length {n}")
     bad = ~(np.diff(t) > 0)
@@ -94,9 +75,9 @@ def resample(t, y, t_new, *, method: str = "linear") -> np.ndarray:
     ``method="linear"`` (np.interp) or ``"cubic"`` (not-a-knot cubic spline: smooth first and
     second derivatives, for marker trajectories that will be differentiated).
     """
-    y = _vector("y", y, min_size=2)
+    y = vector("y", y, min_size=2)
     t = _time(t, y.size)
-    t_new = _vector("t_new", t_new)
+    t_new = vector("t_new", t_new)
     span = t[-1] - t[0]
     if t_new.min() < t[0] - 1e-9 * span or t_new.max() > t[-1] + 1e-9 * span:
         raise InputError(f"t_new spans [{t_new.min():g}, {t_new.max():g}] s, beyond the "
@@ -112,7 +93,9 @@ def resample(t, y, t_new, *, method: str = "linear") -> np.ndarray:
     raise InputError(f"method must be 'linear' or 'cubic', got {method!r}")
 
 
-def _butter(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
+def butterworth(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
+    """A Butterworth ``kind`` ("lowpass"/"highpass") filter as second-order sections, with
+    the rate, cut-off (below Nyquist) and order (1..12) checked."""
     from scipy.signal import butter
     rate = positive("rate", rate)
     cutoff = positive("cutoff", cutoff)
@@ -129,7 +112,8 @@ def _butter(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
                          f"{exc}") from None
 
 
-def _filtfilt(sos, x: np.ndarray, rate: float, cutoff: float, name: str) -> np.ndarray:
+def zero_lag(sos, x: np.ndarray, rate: float, cutoff: float, name: str) -> np.ndarray:
+    """``sos`` run forward and backward over ``x``, padded by three periods of the cut-off."""
     from scipy.signal import sosfiltfilt
     minimum = 3 * (2 * len(sos) + 1)
     if x.size <= minimum:
@@ -148,9 +132,9 @@ def lowpass(x, rate: float, cutoff: float, order: int = 4) -> np.ndarray:
     ``order`` per pass; run forward and backward (no phase shift, -6 dB at ``cutoff``).
     Errors: ``cutoff`` >= Nyquist (rate/2), a signal too short for the filter, non-finite x.
     """
-    x = _vector("x", x)
-    sos = _butter("lowpass", rate, cutoff, order)
-    return _filtfilt(sos, x, float(rate), float(cutoff), "x")
+    x = vector("x", x)
+    sos = butterworth("lowpass", rate, cutoff, order)
+    return zero_lag(sos, x, float(rate), float(cutoff), "x")
 
 
 def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +148,7 @@ def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
     The truncation error of central differences is about (2 pi f h)^2 / 12 relative, i.e.
     < 1e-3 for content below 6 Hz sampled at >= 200 Hz.
     """
-    X = _vector("X", X, min_size=3)
+    X = vector("X", X, min_size=3)
     t = _time(t, X.size)
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
         V = np.gradient(X, t, edge_order=2)
@@ -220,8 +204,8 @@ def force_consistency(t, FG, A, mass: float, *, g: float = 9.81, trim: float = 0
                       max_relative: float = 0.1, min_correlation: float = 0.9,
                       max_lag: float = 0.2) -> ForceConsistency:
     """Compare a measured force ``FG`` (N) with ``mass * (A + g)`` (see ForceConsistency)."""
-    FG = _vector("FG", FG, min_size=3)
-    A = _vector("A", A, min_size=3)
+    FG = vector("FG", FG, min_size=3)
+    A = vector("A", A, min_size=3)
     t = _time(t, FG.size)
     if A.size != FG.size:
         raise InputError(f"A has length {A.size}, but FG has length {FG.size}")
@@ -310,8 +294,8 @@ def knee_bend_kinematics(trial, cutoff_markers: float = CUTOFF_MARKERS,
     """
     t = _time(trial.t)
     rate = sampling_rate(t)
-    X = _vector("X", trial.X)
-    FG = _vector("FG", trial.FG)
+    X = vector("X", trial.X)
+    FG = vector("FG", trial.FG)
     if X.size != t.size or FG.size != t.size:
         raise InputError(f"trial {trial.name!r}: t, X, FG have lengths {t.size}, {X.size}, "
                          f"{FG.size}")
@@ -340,7 +324,7 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
     ``min_period`` (s) apart. Pass the filtered X. Fewer than two extrema -> InputError.
     """
     from scipy.signal import find_peaks
-    X = _vector("X", X, min_size=3)
+    X = vector("X", X, min_size=3)
     t = _time(t, X.size)
     if at not in ("min", "max"):
         raise InputError(f"at must be 'min' or 'max', got {at!r}")
@@ -365,7 +349,7 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
 def cycle_features(t, X, cycles) -> dict[str, list[float]]:
     """Per-cycle ``duration`` (s), ``frequency`` (Hz), ``X_min``, ``X_max`` and ``amplitude``
     (X_max - X_min, m) of cycles from :func:`detect_cycles`."""
-    X = _vector("X", X)
+    X = vector("X", X)
     t = _time(t, X.size)
     out = {"duration": [], "frequency": [], "X_min": [], "X_max": [], "amplitude": []}
     for i0, i1 in cycles:
@@ -419,97 +403,3 @@ def mean_sd(per_cycle: dict, *, skip_nan: bool = False) -> dict[str, MeanSD]:
             raise InputError(f"{name}: the standard deviation exceeds the float range")
         out[name] = MeanSD(mean, sd, int(a.size))
     return out
-
-
-# --- EMG --------------------------------------------------------------------------------------
-def emg_envelope(emg, rate: float, cutoff: float = CUTOFF_EMG, *, order: int = 4,
-                 highpass: float | None = None) -> np.ndarray:
-    """Linear envelope of raw EMG (V): remove the mean, optionally high-pass at ``highpass``
-    Hz (zero-lag, removes movement artefacts; e.g. 20), full-wave rectify, zero-lag low-pass
-    at ``cutoff`` Hz. For a zero-mean carrier of standard deviation s(t) with Gaussian
-    amplitude distribution the envelope is s(t) * sqrt(2 / pi). Not clipped at 0.
-    """
-    x = _vector("emg", emg)
-    x = x - x.mean()
-    if highpass is not None:
-        sos = _butter("highpass", rate, highpass, order)
-        x = _filtfilt(sos, x, float(rate), float(highpass), "emg")
-    sos = _butter("lowpass", rate, cutoff, order)
-    return _filtfilt(sos, np.abs(x), float(rate), float(cutoff), "emg")
-
-
-def best_interval(envelope, rate: float, duration: float, *, t0: float = 0.0
-                  ) -> tuple[float, float]:
-    """The window (start, stop) in s of length ``duration`` with the highest mean envelope
-    (the plateau of a maximum voluntary contraction)."""
-    env = _vector("envelope", envelope)
-    rate, duration = positive("rate", rate), positive("duration", duration)
-    w = int(round(duration * rate)) + 1
-    if w > env.size:
-        raise InputError(f"duration {duration:g} s is longer than the recording "
-                         f"({(env.size - 1) / rate:g} s)")
-    c = np.concatenate([[0.0], np.cumsum(env)])
-    means = (c[w:] - c[:-w]) / w
-    i = int(np.argmax(means))
-    return (t0 + i / rate, t0 + (i + w - 1) / rate)
-
-
-def mvc_amplitude(mvc_emg, rate: float, interval, *, cutoff: float = CUTOFF_EMG,
-                  order: int = 4, highpass: float | None = None, t0: float = 0.0) -> float:
-    """Mean amplitude (V) of a maximum-voluntary-contraction recording over an interval, as the
-    paper normalises EMG: the envelope (:func:`emg_envelope`, same options as for the trial)
-    averaged over ``interval`` - the integral of the rectified signal over the interval
-    divided by its duration, up to the envelope's smoothing at the interval's ends.
-
-    ``interval``: ``(start, stop)`` in s on the recording's time base (sample k at
-    ``t0 + k / rate``), or a duration in s: then the window of that length with the highest
-    mean (:func:`best_interval`).
-    """
-    env = emg_envelope(mvc_emg, rate, cutoff, order=order, highpass=highpass)
-    rate = float(rate)
-    if np.isscalar(interval):
-        interval = best_interval(env, rate, interval, t0=t0)
-    try:
-        start, stop = (float(v) for v in interval)
-    except (TypeError, ValueError):
-        raise InputError(f"interval must be (start, stop) in s or a duration, got {interval!r}"
-                         ) from None
-    times = t0 + np.arange(env.size) / rate
-    if not (start < stop and start >= times[0] - 0.5 / rate and stop <= times[-1] + 0.5 / rate):
-        raise InputError(f"interval ({start:g}, {stop:g}) s must be increasing and lie within "
-                         f"the recording [{times[0]:g}, {times[-1]:g}] s")
-    keep = (times >= start - 1e-9) & (times <= stop + 1e-9)
-    if keep.sum() < 2:
-        raise InputError(f"interval ({start:g}, {stop:g}) s holds fewer than two samples")
-    amplitude = float(env[keep].mean())
-    if not amplitude > 0:
-        raise InputError("the MVC recording has no amplitude in the interval")
-    return amplitude
-
-
-def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
-    """EMG envelope as **percent** of the MVC amplitude (%MVC): 100 * envelope / mvc.
-
-    Use the same envelope options (cut-off, high-pass) for the trial and the MVC recording.
-    """
-    env = _vector("envelope", envelope)
-    mvc = positive("mvc_amplitude", mvc_amplitude)
-    with np.errstate(over="ignore"):
-        out = 100.0 * env / mvc
-    if not np.isfinite(out).all():
-        raise InputError(f"mvc_amplitude = {mvc:g} V is too small for the envelope (up to "
-                         f"{np.abs(env).max():g} V): the %MVC overflows")
-    return out
-
-
-def percent_mvc(trial, mvc: dict, *, cutoff: float = CUTOFF_EMG, order: int = 4,
-                highpass: float | None = None) -> dict[str, np.ndarray]:
-    """%MVC envelope of every EMG channel of ``trial``, ``mvc`` = {muscle: MVC amplitude (V)}
-    from :func:`mvc_amplitude`."""
-    rate = sampling_rate(trial.t)
-    missing = [m for m in trial.emg if m not in mvc]
-    if missing:
-        raise InputError(f"no MVC amplitude for muscle(s) {', '.join(missing)}; "
-                         f"given: {', '.join(mvc) or '(none)'}")
-    return {m: normalise_emg(emg_envelope(x, rate, cutoff, order=order, highpass=highpass),
-                             mvc[m]) for m, x in trial.emg.items()}

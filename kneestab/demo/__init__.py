@@ -31,8 +31,8 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
     from kneestab import legpress
     from kneestab.core import Model
     from kneestab.data import read_emg_csv, read_trial
+    from kneestab.data.emg import mvc_amplitude
     from kneestab.data.paramfile import read_params
-    from kneestab.data.processing import mvc_amplitude
     from kneestab.demo.subject import ANALYSIS_VARIANT, LEG_PRESS
     from kneestab.report import write_analysis_report, write_comparison_report, write_fit_report
     from kneestab.studies.analysis import analyze

@@ -5,12 +5,12 @@
 cycle, on its periodic orbit) and ``perturb`` (steps and impulses, and the recovery)."""
 from kneestab.dynamics.activations import Activations, check_periodic
 from kneestab.dynamics.floquet import (
-                                       ORBIT_OFFSET,
-                                       CycleFloquet,
-                                       FloquetResult,
-                                       cycle_floquet,
-                                       floquet_multipliers,
-                                       monodromy,
+    ORBIT_OFFSET,
+    CycleFloquet,
+    FloquetResult,
+    cycle_floquet,
+    floquet_multipliers,
+    monodromy,
 )
 from kneestab.dynamics.perturb import Perturbation, Response, perturbation_response
 from kneestab.dynamics.simulate import Segments, Simulation, equation_of_motion, simulate

@@ -5,14 +5,14 @@ once per machine: key, lock, digest) and ``backends`` (the compiled batch loop t
 CasADi's interpreter as the fallback)."""
 from kneestab.kernels.artefacts import Artefacts, artefacts, generated_dir, load_function
 from kneestab.kernels.backends import (
-                                       SAMPLES_PER_THREAD,
-                                       CompiledBackend,
-                                       InterpreterBackend,
-                                       Kernels,
-                                       backend_for,
-                                       dynamics_for,
-                                       kernels,
-                                       threads_for,
+    SAMPLES_PER_THREAD,
+    CompiledBackend,
+    InterpreterBackend,
+    Kernels,
+    backend_for,
+    dynamics_for,
+    kernels,
+    threads_for,
 )
 from kneestab.kernels.cache import CFLAGS, build_library, cache_dir
 

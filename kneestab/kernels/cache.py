@@ -41,7 +41,7 @@ def cache_dir() -> Path:
     setting = config.cache_setting()
     if setting is not None:
         return setting
-    base = os.environ.get("XDG_CACHE_HOME")
+    base = config.xdg_cache_home()
     if not base:
         home = os.path.expanduser("~")
         if not os.path.isabs(home):  # no HOME and no passwd entry
@@ -128,7 +128,7 @@ def _casadi_version() -> str:
         return "unknown"
 
 
-def build_library(artefacts: Artefacts, variant: str, verbose: bool = False,
+def build_library(artefacts: Artefacts, variant: str,
                   part: str = "kernels") -> Path:
     """Compile (or find in the cache) one variant's shared library; returns its path.
 
@@ -169,8 +169,6 @@ def build_library(artefacts: Artefacts, variant: str, verbose: bool = False,
             lib_tmp = Path(tmp, "kneestab.so")
             cmd = cc + CFLAGS + [str(c_file), *map(str, extra), "-o", str(lib_tmp), "-lm"]
             logger.info("compiling %s: %s", name, " ".join(cmd))
-            if verbose:
-                print("compiling:", " ".join(cmd), file=sys.stderr)
             try:
                 out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
             except (OSError, subprocess.SubprocessError) as exc:

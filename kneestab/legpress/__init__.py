@@ -48,19 +48,19 @@ covariance, intervals, flags) and ``result`` (``LegPressFit``, ``TrialFit``).
 
 from kneestab.legpress.fit import ISOMETRIC_X_TOLERANCE, MAX_TRIALS, fit_legpress
 from kneestab.legpress.identifiability import (
-                                               COLLINEAR_CORRELATION,
-                                               COLLINEAR_VIF,
-                                               CONFIDENCE,
-                                               WIDE_INTERVAL,
+    COLLINEAR_CORRELATION,
+    COLLINEAR_VIF,
+    CONFIDENCE,
+    WIDE_INTERVAL,
 )
 from kneestab.legpress.model import (
-                                               MIN_SAMPLES,
-                                               TRIAL_PARAMETERS,
-                                               fitted_names,
-                                               geometric_function,
-                                               holding_activation,
-                                               parameter_info,
-                                               valid_range,
+    MIN_SAMPLES,
+    TRIAL_PARAMETERS,
+    fitted_names,
+    geometric_function,
+    holding_activation,
+    parameter_info,
+    valid_range,
 )
 from kneestab.legpress.result import LegPressFit, TrialFit
 from kneestab.legpress.simulate import DEFAULT_END_FRACTION, MAX_SAMPLES, simulate_legpress

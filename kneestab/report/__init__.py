@@ -10,20 +10,20 @@ from kneestab.report.analysis import write_report as write_analysis_report
 from kneestab.report.bundle import write_bundle
 from kneestab.report.compare import write_report as write_comparison_report
 from kneestab.report.compare_figures import (
-                                             activation_figure,
-                                             eigenvalue_figure,
-                                             multiplier_figure,
-                                             perturbation_figure,
-                                             regions_figure,
-                                             uncertain_sweeps_figure,
+    activation_figure,
+    eigenvalue_figure,
+    multiplier_figure,
+    perturbation_figure,
+    regions_figure,
+    uncertain_sweeps_figure,
 )
 from kneestab.report.figures import (
-                                             fourbar_figure,
-                                             geometric_functions_figure,
-                                             region_figure,
-                                             save_figure,
-                                             subplots,
-                                             trajectory_figure,
+    fourbar_figure,
+    geometric_functions_figure,
+    region_figure,
+    save_figure,
+    subplots,
+    trajectory_figure,
 )
 from kneestab.report.legpress import legpress_figure
 from kneestab.report.legpress import write_report as write_fit_report

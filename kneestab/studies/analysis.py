@@ -15,17 +15,15 @@ import numpy as np
 
 from kneestab._protocol import Reported
 from kneestab.core import Result
-from kneestab.data.emg import Agreement, compare_emg
+from kneestab.data.emg import Agreement, compare_emg, emg_envelope, normalise_emg
 from kneestab.data.processing import (
     CUTOFF_EMG,
     CUTOFF_FORCE,
     CUTOFF_MARKERS,
     Kinematics,
     detect_cycles,
-    emg_envelope,
     knee_bend_kinematics,
     mean_sd,
-    normalise_emg,
     sampling_rate,
 )
 from kneestab.errors import InputError
@@ -106,7 +104,7 @@ def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None
             cutoff_emg: float = CUTOFF_EMG, mass_from_params: bool = False) -> Analysis:
     """Analyse a ``KneeBendTrial`` with ``model``.
 
-    ``mvc``: {muscle: MVC amplitude (V)} (``processing.mvc_amplitude``, same envelope
+    ``mvc``: {muscle: MVC amplitude (V)} (``kneestab.data.emg.mvc_amplitude``, same envelope
     cut-off); channels without one are normalised to their own peak over the trial, with a
     warning (that is not %MVC). The model's body mass is set to the trial's unless
     ``mass_from_params`` (a difference is a warning either way).

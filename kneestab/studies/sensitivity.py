@@ -1,5 +1,7 @@
 """Parameter sensitivities of the stability measures by CasADi's automatic differentiation
-(issue 4, beyond the paper).
+(beyond the paper). One concept, so one module (~530 lines): both measures share the symbolic
+parameter vector, the derivative of a maximum and the checks against differences, and the
+jump terms of the force-length corners exist only for the spectral radius's derivative.
 
 Two measures, each differentiated with respect to any of the model's parameters:
 

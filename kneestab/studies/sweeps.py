@@ -1,4 +1,6 @@
-"""Parameter sweeps: how the stability of a knee bend depends on assumed parameters.
+"""Parameter sweeps: how the stability of a knee bend depends on assumed parameters. One
+concept, so one module (~520 lines): ``SweepResult`` and the sweeps that fill it, most of it
+their numpydoc documentation.
 
 The paper's research question (d) is the influence of the force-length relation's slopes;
 many other parameters (flexor attachments, optimum angles) are assumed, not measured. This

@@ -78,3 +78,16 @@ def test_readme_parameter_table_is_current():
     from kneestab.report import parameter_table
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     assert parameter_table() in readme
+
+
+def test_the_public_api_keeps_its_names():
+    """Version 0.2 moved the modules, not the names of ``import kneestab``."""
+    names = {"Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLEXORS",
+             "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet",
+             "NoCycleError", "Perturbation", "perturbation_response", "activation_region",
+             "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
+             "ArtefactError", "BackendWarning"}
+    assert names <= set(kneestab.__all__)
+    for name in kneestab.__all__:
+        assert getattr(kneestab, name) is not None
+    assert kneestab.__version__ == "0.2.0"

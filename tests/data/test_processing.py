@@ -10,19 +10,15 @@ import pytest
 import kneestab
 from kneestab import InputError
 from kneestab.data import KneeBendTrial
+from kneestab.data.emg import best_interval, emg_envelope, mvc_amplitude, normalise_emg, percent_mvc
 from kneestab.data.processing import (
-    best_interval,
     cycle_features,
     derivatives,
     detect_cycles,
-    emg_envelope,
     force_consistency,
     knee_bend_kinematics,
     lowpass,
     mean_sd,
-    mvc_amplitude,
-    normalise_emg,
-    percent_mvc,
     resample,
     sampling_rate,
 )

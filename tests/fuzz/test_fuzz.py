@@ -26,6 +26,7 @@ from kneestab import cli
 from kneestab.data import (
     KneeBendTrial,
     LegPressTrial,
+    emg,
     paramfile,
     processing,
     read_trial,
@@ -420,7 +421,7 @@ def test_floquet_multipliers(data):
 def test_processing(data):
     if data is None:  # regression: a denormal MVC amplitude gave inf %MVC silently
         with pytest.raises(kneestab.InputError, match="mvc_amplitude"):
-            processing.normalise_emg([1.0], 5e-324)
+            emg.normalise_emg([1.0], 5e-324)
         with pytest.raises(kneestab.InputError, match="cutoff"):  # was SciPy's ValueError
             processing.lowpass(np.zeros(50), 100.0, 5e-324)
         return
@@ -441,12 +442,12 @@ def test_processing(data):
                                                 method=data.draw(st.sampled_from(
                                                     ["linear", "cubic", "spline"]))),
         "detect_cycles": lambda: processing.detect_cycles(t, x),
-        "emg_envelope": lambda: processing.emg_envelope(x, rate, cutoff, order=order),
-        "mvc_amplitude": lambda: processing.mvc_amplitude(
+        "emg_envelope": lambda: emg.emg_envelope(x, rate, cutoff, order=order),
+        "mvc_amplitude": lambda: emg.mvc_amplitude(
             x, rate, data.draw(st.one_of(st.floats(-1, 2), st.tuples(st.floats(-1, 2),
                                                                        st.floats(-1, 2)),
                                          ODD_VALUES))),
-        "normalise_emg": lambda: processing.normalise_emg(x, data.draw(st.one_of(
+        "normalise_emg": lambda: emg.normalise_emg(x, data.draw(st.one_of(
             st.floats(-1, 1), WILD_FLOATS))),
         "mean_sd": lambda: processing.mean_sd({"d": x}, skip_nan=data.draw(st.booleans())),
     }

@@ -64,7 +64,7 @@ def test_latex_conditions_are_available():
     eq14 = kneestab.latex("eq14")
     assert "E_{e}" in eq14 and "- B E_{f} < 0" in eq14
     assert r"\sin{\left(\beta \right)}" in kneestab.latex("Ge")
-    with pytest.raises(KeyError, match="no LaTeX condition 'nope'"):
+    with pytest.raises(kneestab.InputError, match="no LaTeX condition 'nope'"):
         kneestab.latex("nope")
 
 

@@ -11,7 +11,7 @@ import pytest
 
 import kneestab
 from kneestab.data import write_csv, write_emg_csv
-from kneestab.data.processing import mvc_amplitude
+from kneestab.data.emg import mvc_amplitude
 from kneestab.demo import synthetic
 from kneestab.report.analysis import markdown, write_report
 from kneestab.studies.analysis import analyze

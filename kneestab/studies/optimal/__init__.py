@@ -80,12 +80,12 @@ from kneestab.studies.optimal.comparison import effort_comparison
 from kneestab.studies.optimal.floquet import CLOSURE, ODE_TOLERANCE, floquet_optimum, knot_matrix
 from kneestab.studies.optimal.frozen import frozen_time_closed_form, frozen_time_optimum
 from kneestab.studies.optimal.results import (
-                                              DEFAULT_BOUND,
-                                              DEFAULT_KNOTS,
-                                              VERIFY_TOLERANCE,
-                                              EffortComparison,
-                                              OptimalActivations,
-                                              effort,
+    DEFAULT_BOUND,
+    DEFAULT_KNOTS,
+    VERIFY_TOLERANCE,
+    EffortComparison,
+    OptimalActivations,
+    effort,
 )
 
 __all__ = ["InfeasibleError", "OptimisationError", "OptimalActivations", "EffortComparison",
