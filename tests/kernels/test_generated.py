@@ -20,11 +20,11 @@ ROOT = Path(__file__).resolve().parents[2]
 GENERATED = ROOT / "generated"
 
 
-@pytest.mark.parametrize("seed", ["0", "4711"])
-def test_generated_is_in_sync_with_derivations(tmp_path, seed):
-    """Re-derive into a temporary folder: every artefact byte-identical (make derive), also
-    with another hash seed (SymPy's set and dict orders must not leak into the output)."""
-    env = {**os.environ, "PYTHONHASHSEED": seed}
+def test_generated_is_in_sync_with_derivations(tmp_path):
+    """Re-derive into a temporary folder under another hash seed than `make derive`'s (0):
+    every artefact byte-identical to the committed one shows both that generated/ is in sync
+    with derivations/ and that SymPy's set and dict orders do not leak into the output."""
+    env = {**os.environ, "PYTHONHASHSEED": "4711"}
     subprocess.run([sys.executable, "-m", "derivations", str(tmp_path)], cwd=ROOT, env=env,
                    check=True, capture_output=True)
     fresh = json.loads((tmp_path / "manifest.json").read_text())

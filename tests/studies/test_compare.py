@@ -17,7 +17,10 @@ from kneestab.studies.compare import PAPER_VARIANTS, compare
 
 @pytest.fixture(scope="module")
 def comparison():
-    return compare(samples=120, coactivation=(0.0, 0.1))
+    """Everything but the optimal co-activation, which the demo's test checks on the demo's
+    comparison (the same four variants at the same 120 samples: computing it twice cost
+    about 2.5 minutes of the suite)."""
+    return compare(samples=120, coactivation=(0.0, 0.1), optimum=False)
 
 
 def test_all_four_variants_and_the_headline(comparison):
@@ -105,11 +108,7 @@ def test_cycle_section_floquet_and_perturbations(comparison, tmp_path):
     paths = write_report(comparison, tmp_path)
     md = paths["markdown"].read_text()
     assert "## Is the cycle really stable?" in md and "Floquet multipliers" in md
-    # the effort comparison: an effort only where the solution is valid
-    assert "### Optimal co-activation" in md
-    for v in d["variants"].values():
-        for row in v["cycle"]["effort_comparison"].values():
-            assert (row["effort"] is not None) == row["valid"]
+    assert "### Optimal co-activation" not in md       # not computed: not reported
     for name in ("activation_regions", "floquet_multipliers", "perturbations"):
         assert paths[name].read_bytes()[:4] == b"\x89PNG"
 
@@ -118,11 +117,12 @@ def test_compare_command(tmp_path):
     t, X, V, FG = kneestab.knee_bend(80)
     csv = tmp_path / "bend.csv"
     np.savetxt(csv, np.c_[t, X, V, FG], delimiter=",", header="t,X,V,FG", comments="")
+    # the dynamics are the fixture's tests: here the command's own work (reading, progress)
     out = subprocess.run([sys.executable, "-m", "kneestab", "compare", "--out", str(tmp_path / "r"),
-                          "--trajectory", str(csv), "--no-optimum"], capture_output=True, text=True,
-                         timeout=300)
+                          "--trajectory", str(csv), "--no-dynamics"], capture_output=True,
+                         text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    assert "compare: variant studies 8/8 (100%)" in out.stderr   # progress is shown
+    assert "compare: variant studies 4/4 (100%)" in out.stderr   # progress is shown
     assert "MCR bi" in out.stdout and (tmp_path / "r" / "compare.md").exists()
     bad = tmp_path / "bad.csv"
     bad.write_text("t,X\n0,0.7\n")
