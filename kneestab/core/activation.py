@@ -32,12 +32,21 @@ class ExtensorForFlexor:
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return (self.FG + self.gf * np.asarray(Ef, dtype=float)) / self.ge
 
-    def interval(self) -> tuple[np.ndarray, np.ndarray]:
+    def interval(self, affine: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(Ef_low, Ef_high): the flexor activations with both activations in [0, 1]; NaN
-        where a muscle has no force, low > high where the interval is empty."""
+        where a muscle has no force, low > high where the interval is empty.
+
+        ``affine``: the same interval as the affine form ``0 <= p + q Ef <= 1`` rounds it,
+        ``(-p/q, (1 - p)/q)``: the bounds the optimal co-activation's own constraints imply,
+        to the last bit. Its IPOPT solve depends on the last bit of its start (one ulp of FG
+        moves the MCR-bi Floquet optimum by 3e-6 and can decide whether it converges)."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            low = np.maximum(0.0, -self.FG / self.gf)
-            high = np.minimum(1.0, (self.ge - self.FG) / self.gf)
+            if affine:
+                low = np.maximum(0.0, -self.p / self.q)
+                high = np.minimum(1.0, (1.0 - self.p) / self.q)
+            else:
+                low = np.maximum(0.0, -self.FG / self.gf)
+                high = np.minimum(1.0, (self.ge - self.FG) / self.gf)
         return np.where(self.forces, low, np.nan), np.where(self.forces, high, np.nan)
 
     def reproducible(self) -> np.ndarray:

@@ -241,7 +241,7 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
         raise InputError(f"restarts must be a non-negative integer, got {restarts!r}")
     # 0 <= Ee = p + q Ef <= 1 and 0 <= Ef <= 1 per sample (q > 0)
-    lo, hi = cyc.eq1.interval()
+    lo, hi = cyc.eq1.interval(affine=True)   # as the NLP's 0 <= p + q Ef <= 1 rounds it
     if np.any(lo > hi):
         bad = lo > hi
         raise InfeasibleError(f"Eq. 1 needs Ee > 1 (or < 0) whatever Ef in [0, 1] is at "
