@@ -462,14 +462,15 @@ SIMULATION_SCRIPT = r"""
 import json, time
 import numpy as np
 import kneestab
-from kneestab.dynamics.simulate import cycle_floquet, simulate
+from kneestab.core import extensor_for_flexor
+from kneestab.dynamics import cycle_floquet, simulate
 out = {}
 for knee, flexor in (("hinge", "mono"), ("mcr", "bi")):
     m = kneestab.Model(knee, flexor)
     t, X, V, FG = kneestab.knee_bend(400)
     res = m.evaluate(X, V, FG, t=t)
     Ef = np.full_like(X, 0.05)
-    Ee = (FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
+    Ee = extensor_for_flexor(res).extensor(Ef)               # Eq. 1 reproduces FG
     T = t[-1] + t[1]
     simulate(m, t, Ee, Ef, (X[0], V[0]), T)                   # warm-up (loads the library)
     best = {"simulate": 1e9, "floquet": 1e9}
@@ -688,7 +689,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
     lines += [
         "", "## Reading a trial", "",
         "The demo subject's knee-bend trial (`kneestab/demo_data/bends.*`, "
-        "`kneestab.read_trial`, best of 5). A C3D file is first parsed by ezc3d in a child "
+        "`kneestab.data.read_trial`, best of 5). A C3D file is first parsed by ezc3d in a child "
         "process, so that a corrupt file that would crash ezc3d raises TrialError instead; "
         "the last row is that child alone.", "",
         "| read | ms |", "|---|---:|",
