@@ -92,13 +92,14 @@ def test_demo_runs_the_whole_method(tmp_path):
                  "compare/compare.md", "compare/floquet_multipliers.png"):
         assert (tmp_path / name).exists()
     # the optimal co-activation of the comparison (tests/studies/test_compare.py has the rest):
-    # an effort only where the solution is valid, converged and verified
+    # an effort for every converged solution, a reason for every one that is not valid
     compared = json.loads((tmp_path / "compare" / "compare.json").read_text())
     assert "### Optimal co-activation" in (tmp_path / "compare" / "compare.md").read_text()
     for v in compared["variants"].values():
         rows = v["cycle"]["effort_comparison"]
         assert set(rows) == {"paper_minimum", "frozen_time", "floquet"}
         for row in rows.values():
-            assert (row["effort"] is not None) == row["valid"]
+            assert (row["effort"] is not None) == bool(row["converged"])
             assert row["valid"] or row["reason"]
+            assert not row["valid"] or row["effort"] is not None
     assert not list(tmp_path.rglob(".*.tmp")), "temporary files left behind"

@@ -195,7 +195,8 @@ class EffortComparison(Reported):
     (c) the Floquet optimum on one cycle.
 
     ``rows[name]`` is a dict with ``valid`` (a solution exists and, for optima, converged),
-    ``reason`` (why not), ``effort`` (J in s, None unless valid), ``frozen_stable_fraction``,
+    ``reason`` (why not), ``effort`` (J in s of a converged solution, else None; it counts
+    only where ``valid``), ``frozen_stable_fraction``,
     ``multiplier_moduli`` and ``spectral_radius`` (``cycle_floquet``), ``converged``,
     ``status``. ``solutions[name]`` holds the ``OptimalActivations`` (None if none).
     """
