@@ -43,6 +43,9 @@ def jsonable(obj):
     import numpy as np
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray) and obj.dtype.kind in "biuf":
+        # NaN/inf -> None in one pass; tolist() gives Python numbers
+        return (np.where(np.isfinite(obj), obj, None) if obj.dtype.kind == "f" else obj).tolist()
     if isinstance(obj, (list, tuple, np.ndarray)):
         return [jsonable(v) for v in obj]
     if isinstance(obj, (complex, np.complexfloating)):

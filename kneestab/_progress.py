@@ -49,4 +49,5 @@ def print_progress(done: int, total: int, message: str = "", file=None) -> None:
     count = f"{done}/{total} ({100.0 * done / total:.0f}%)" if total else f"{done}"
     end = "\n" if total and done >= total else ""
     clear = "\x1b[K" if getattr(file, "isatty", lambda: False)() else ""
-    print(f"\r{message} {count}{clear}".replace("\r ", "\r"), end=end, file=file, flush=True)
+    text = f"{message} {count}" if message else count
+    print(f"\r{text}{clear}", end=end, file=file, flush=True)

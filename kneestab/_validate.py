@@ -69,17 +69,6 @@ def in_domain(name: str, value: float, domain: str, unit: str) -> float:
     return value
 
 
-def integer(name: str, value, low: int | None = None, high: int | None = None) -> int:
-    """``value`` as an int in [low, high] (bounds optional); a bool or float is refused."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputError(f"{name} must be an integer, got {value!r}")
-    if (low is not None and value < low) or (high is not None and value > high):
-        span = (f"in [{low}, {high}]" if low is not None and high is not None
-                else f">= {low}" if low is not None else f"<= {high}")
-        raise InputError(f"{name} must be an integer {span}, got {value!r}")
-    return int(value)
-
-
 def vector(name: str, x, *, min_size: int = 1) -> np.ndarray:
     """``x`` as a finite, real 1-D float64 array of at least ``min_size`` samples;
     ``InputError`` naming ``name``, the index and the value otherwise."""

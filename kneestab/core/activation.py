@@ -49,11 +49,6 @@ class ExtensorForFlexor:
                 high = np.minimum(1.0, (self.ge - self.FG) / self.gf)
         return np.where(self.forces, low, np.nan), np.where(self.forces, high, np.nan)
 
-    def reproducible(self) -> np.ndarray:
-        """Samples where some activations in [0, 1] reproduce FG."""
-        low, high = self.interval()
-        return self.forces & (low <= high)
-
 
 def extensor_for_flexor(res) -> ExtensorForFlexor:
     """Eq. 1 solved for Ee along a ``Result`` (any activations it was evaluated with)."""

@@ -53,10 +53,10 @@ def __getattr__(name: str):
 
 def variant_metadata(knee: str, flexor: str) -> dict:
     """The generated metadata of one variant (parameters, kernels, outputs, LaTeX)."""
-    names = artefacts().names
-    known_name(knee, names["knees"], "knee")
-    known_name(flexor, names["flexors"], "flexor")
-    return artefacts().variants[f"{knee}_{flexor}"]
+    art = artefacts()
+    known_name(knee, art.names["knees"], "knee")
+    known_name(flexor, art.names["flexors"], "flexor")
+    return art.variants[f"{knee}_{flexor}"]
 
 
 class Model:

@@ -13,7 +13,10 @@ from kneestab.report.figures import subplots, trajectory_figure
 
 def markdown(analysis) -> str:
     """analysis.md: inputs, force consistency, stability per cycle, EMG agreement."""
-    d = analysis.to_dict()
+    return _markdown(analysis.to_dict())
+
+
+def _markdown(d: dict) -> str:
     s, inp = d["stability"], d["inputs"]
     lines = [f"# kneestab analyze: {inp['trial']}", "",
              f"Model: knee={d['model']['knee']}, flexor={d['model']['flexor']}; "
@@ -97,4 +100,5 @@ def write_report(analysis, out) -> dict[str, Path]:
                "force_consistency": consistency_figure(analysis.kinematics)}
     if analysis.agreements:
         figures["emg"] = emg_figure(analysis.result, analysis.emg_percent, analysis.agreements)
-    return write_bundle(out, "analysis", analysis.to_dict(), markdown(analysis), figures)
+    d = analysis.to_dict()
+    return write_bundle(out, "analysis", d, _markdown(d), figures)

@@ -47,12 +47,12 @@ def reproducing_course(res) -> Course:
     """The minimal solution made a valid activation course (module docstring); raises
     ``InputError`` where no activations in [0, 1] reproduce FG."""
     eq1 = extensor_for_flexor(res)
-    bad = ~eq1.reproducible()
+    low, high = eq1.interval()
+    bad = ~(eq1.forces & (low <= high))
     if bad.any():
         i = int(np.argmax(bad))
         raise InputError(f"no activations in [0, 1] reproduce FG = {res.FG[i]:.4g} N at sample "
                          f"{i} (X = {res.X[i]:.4g} m) in {bad.mean():.0%} of the cycle")
-    low, high = eq1.interval()
     wanted = np.where(np.isfinite(res.Ef), res.Ef, low)
     Ef = np.clip(wanted, low, high)
     Ee = np.clip(eq1.extensor(Ef), 0.0, 1.0)  # clip: rounding at the interval's ends

@@ -21,6 +21,7 @@ ALLOWED = {
     "data": {"base", "kernels"},
     "core": {"base", "kernels"},
     "dynamics": {"base", "kernels", "core"},
+    "dynamics.cvodes": {"base"},        # the CVODES helper, which legpress uses too
     "legpress": {"base", "kernels", "data", "dynamics.cvodes"},
     "studies": {"base", "kernels", "core", "dynamics", "data", "legpress"},
     "report": {"base", "kernels", "core", "dynamics", "data", "legpress", "studies"},
@@ -28,13 +29,17 @@ ALLOWED = {
     "cli": {"base", "kernels", "core", "dynamics", "data", "legpress", "studies", "report",
             "demo", "facade"},
 }
+for _deps in ALLOWED.values():          # who may import dynamics/ may import its cvodes
+    if "dynamics" in _deps:
+        _deps.add("dynamics.cvodes")
+ALLOWED["dynamics"].add("dynamics.cvodes")
 #: reading these private attributes of other objects is the language's or a library's API
 PRIVATE_OK = {"_asdict", "_fields", "_replace", "_make"}
 
 
-def modules():
-    for path in sorted(PACKAGE.rglob("*.py")):
-        rel = path.relative_to(PACKAGE.parent).with_suffix("")
+def modules(package: Path = PACKAGE):
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package.parent).with_suffix("")
         parts = list(rel.parts)
         if parts[-1] == "__init__":
             parts = parts[:-1]
@@ -55,14 +60,7 @@ def layer_of(module: str) -> str:
 
 
 def allowed(source: str, target: str) -> bool:
-    if source == "facade" or source == target:
-        return True
-    if source == "dynamics.cvodes":
-        return target in ALLOWED["dynamics"] | {"dynamics"}
-    if target == "dynamics.cvodes":
-        return "dynamics.cvodes" in ALLOWED[source] or "dynamics" in ALLOWED[source] \
-            or source == "dynamics"
-    return target in ALLOWED[source]
+    return source == "facade" or source == target or target in ALLOWED[source]
 
 
 def imports(path: Path, module: str):
@@ -81,16 +79,16 @@ def imports(path: Path, module: str):
             yield node.lineno, base, [a.name for a in node.names]
 
 
-def submodule(parent: str, name: str) -> bool:
-    path = PACKAGE.parent.joinpath(*parent.split("."), name)
+def submodule(parent: str, name: str, package: Path = PACKAGE) -> bool:
+    path = package.parent.joinpath(*parent.split("."), name)
     return path.with_suffix(".py").exists() or (path / "__init__.py").exists()
 
 
-def violations():
-    for module, path in modules():
+def violations(package: Path = PACKAGE):
+    for module, path in modules(package):
         source = layer_of(module)
         for line, target, names in imports(path, module):
-            where = f"{path.relative_to(PACKAGE.parent)}:{line}"
+            where = f"{path.relative_to(package.parent)}:{line}"
             top = target.split(".")[0]
             if top in ("sympy", "derivations"):
                 yield f"{where}: imports {target} (the runtime never needs SymPy)"
@@ -102,13 +100,13 @@ def violations():
             if top != "kneestab":
                 continue
             targets = [target]
-            if target in ("kneestab",) or names and all(submodule(target, n) for n in names):
+            if target in ("kneestab",) or names and all(submodule(target, n, package) for n in names):
                 targets = [f"{target}.{n}" for n in names] if names else [target]
             for t in targets:
                 if not allowed(source, layer_of(t)):
                     yield f"{where}: {module} ({source}) imports {t} ({layer_of(t)})"
             for n in names:
-                if n.startswith("_") and not submodule(target, n) and target != module:
+                if n.startswith("_") and not submodule(target, n, package) and target != module:
                     yield f"{where}: imports the private name {n} from {target}"
 
 
@@ -130,16 +128,16 @@ def _own_private_names(tree) -> set[str]:
     return own
 
 
-def private_attribute_reads():
+def private_attribute_reads(package: Path = PACKAGE):
     """Reads of ``obj._name`` where ``_name`` is not the module's own private attribute."""
-    for _, path in modules():
+    for _, path in modules(package):
         tree = ast.parse(path.read_text())
         own = _own_private_names(tree)
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
                     and not node.attr.startswith("__") and node.attr not in PRIVATE_OK \
                     and node.attr not in own:
-                yield (f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: reads "
+                yield (f"{path.relative_to(package.parent)}:{node.lineno}: reads "
                        f"{ast.unparse(node)}")
 
 
@@ -171,11 +169,8 @@ def test_the_checker_sees_a_violation(tmp_path):
                                 "from kneestab.studies.compare import compare\n"
                                 "from kneestab.core.model import _private\n"
                                 "def f(model):\n    return model._meta\n")
-    globals()["PACKAGE"], old = tmp_path / "kneestab", PACKAGE
-    try:
-        found = "\n".join(violations()) + "\n".join(private_attribute_reads())
-    finally:
-        globals()["PACKAGE"] = old
+    package = tmp_path / "kneestab"
+    found = "\n".join(violations(package)) + "\n".join(private_attribute_reads(package))
     for what in ("imports sympy", "matplotlib outside", "imports pyplot", "(studies)",
                  "private name _private", "reads model._meta"):
         assert what in found, (what, found)

@@ -45,10 +45,10 @@ def _holds_result(node) -> bool:
         (isinstance(node, ast.Attribute) and node.attr in RESULT_ATTRIBUTES)
 
 
-def runtime_names():
+def runtime_names(package: Path = PACKAGE):
     """(where, kind, name) of every metadata name the runtime's source asks for."""
-    for path in sorted(PACKAGE.rglob("*.py")):
-        where = path.relative_to(PACKAGE.parent)
+    for path in sorted(package.rglob("*.py")):
+        where = path.relative_to(package.parent)
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Attribute) and _holds_result(node.value) \
                     and isinstance(node.ctx, ast.Load):
@@ -96,14 +96,13 @@ def test_names_json_is_the_vocabulary_of_the_variants():
         assert {f"S_{t}" for t in names["terms"]} <= set(fields)
 
 
-def test_a_misspelt_field_would_be_caught(tmp_path, monkeypatch):
+def test_a_misspelt_field_would_be_caught(tmp_path):
     """The scan reports a Result field the metadata lacks (the test can fail)."""
     fake = tmp_path / "kneestab"
     fake.mkdir()
     (fake / "bad.py").write_text("def f(res):\n    return res.Gee + res.Ge\n")
-    monkeypatch.setattr(__import__(__name__, fromlist=["x"]), "PACKAGE", fake)
     sample, *_ = _vocabulary()
-    bad = [n for _, kind, n in runtime_names() if n not in sample]
+    bad = [n for _, kind, n in runtime_names(fake) if n not in sample]
     assert bad == ["Gee"]
 
 

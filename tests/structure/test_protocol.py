@@ -13,6 +13,7 @@ import pytest
 
 import kneestab
 from kneestab._protocol import Reported
+from kneestab.core import extensor_for_flexor
 from kneestab.errors import LegPressFitWarning
 
 
@@ -42,7 +43,7 @@ def results():
     mcr = kneestab.Model("mcr", "bi")
     res = mcr.evaluate(X, V, FG, t=t)
     Ef = np.full_like(X, 0.05)
-    Ee = res.FG / (res.Ge * res.fme) + res.Gf * res.fmf / (res.Ge * res.fme) * Ef
+    Ee = extensor_for_flexor(res).extensor(Ef)
     flo = kneestab.cycle_floquet(mcr, t, Ee, Ef, (X[0], V[0]))
     trial = data.read_trial(data_dir() / "bends.csv")
     press = legpress.simulate_legpress({}, 50.0, np.radians(30), 0.6, 0.8, 200.0, seed=3,
