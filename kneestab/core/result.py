@@ -5,6 +5,10 @@ import numpy as np
 
 from kneestab._files import jsonable
 from kneestab._protocol import Reported
+from kneestab.errors import InputError
+
+#: units of the kernel inputs (and of ``t``); every output's unit is in the generated metadata
+INPUT_UNITS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
 
 
 class Result(Reported):
@@ -12,7 +16,8 @@ class Result(Reported):
 
     ``eig[:, 0]`` is the eigenvalue with the larger real part (the critical one).
     ``case`` is int, ``solvable``/``feasible``/``stable`` are bool. ``t``, ``X``, ``V``,
-    ``FG`` are the inputs (``t`` None if not given).
+    ``FG`` are the inputs (``t`` None if not given). ``units`` gives the unit of every column
+    of ``as_dict``; ``to_dataframe()`` the columns as a pandas DataFrame.
     """
 
     def __init__(self, fields: dict, inputs: dict, prescribed: bool, model):
@@ -66,16 +71,41 @@ class Result(Reported):
     def max_real_eig(self) -> np.ndarray:
         return self.eig[:, 0].real
 
+    @property
+    def columns(self) -> list[str]:
+        """The column names of ``as_dict``: the inputs (``t`` if given), every field, then the
+        eigenvalues' parts ``eig1_re, eig1_im, eig2_re, eig2_im``."""
+        inputs = [n for n in INPUT_UNITS if n != "t" or self.t is not None]
+        return inputs + self.names + [n for n in self._raw if n.startswith("eig")]
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Column name (``columns``) -> unit: ``"1"`` dimensionless, ``""`` the case number and
+        the flags; the outputs' units are the generated metadata's."""
+        return {n: INPUT_UNITS[n] if n in INPUT_UNITS else self.fields[n]["unit"]
+                for n in self.columns}
+
+    def _column(self, name):
+        if name in INPUT_UNITS:
+            return getattr(self, name)
+        # the eigenvalues' parts are the kernel's own float rows
+        return self._raw[name] if name.startswith("eig") else self._field(name)
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """Column name -> array, eigenvalues split into real and imaginary parts."""
-        out = {} if self.t is None else {"t": self.t}
-        out.update(X=self.X, V=self.V, FG=self.FG)
-        for name in self.names:
-            out[name] = self._field(name)
-        for k in (0, 1):
-            out[f"eig{k + 1}_re"] = self.eig[:, k].real
-            out[f"eig{k + 1}_im"] = self.eig[:, k].imag
-        return out
+        return {name: self._column(name) for name in self.columns}
+
+    def to_dataframe(self):
+        """The columns of ``as_dict`` as a ``pandas.DataFrame``, one row per sample, with the
+        units in ``df.attrs["units"]``. pandas is optional: ``pip install kneestab[pandas]``."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise InputError("Result.to_dataframe needs pandas: "
+                             "pip install kneestab[pandas]") from None
+        df = pd.DataFrame(self.as_dict())
+        df.attrs["units"] = self.units
+        return df
 
     def summary(self) -> dict:
         """Fractions of the samples stable / feasible / both, activation ranges, max Re lambda."""

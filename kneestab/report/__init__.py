@@ -3,7 +3,8 @@
 Every figure function returns a ``matplotlib.figure.Figure`` (no pyplot, no backend chosen);
 ``save_figure`` writes one atomically, ``write_bundle`` a report folder (JSON, Markdown,
 figures). One module per pipeline: ``compare`` (+ ``compare_figures``), ``analysis``,
-``legpress``, ``sweeps``; ``figures`` holds the model's own figures, ``tables`` the
+``legpress``, ``sweeps``; ``samples`` writes and reads the per-sample CSV of a ``Result``
+(with its units); ``figures`` holds the model's own figures, ``tables`` the
 parameter table."""
 from kneestab.report.analysis import consistency_figure, emg_figure
 from kneestab.report.analysis import write_report as write_analysis_report
@@ -27,6 +28,7 @@ from kneestab.report.figures import (
 )
 from kneestab.report.legpress import legpress_figure
 from kneestab.report.legpress import write_report as write_fit_report
+from kneestab.report.samples import Samples, read_samples_csv, write_samples_csv
 from kneestab.report.sweeps import sweep_map_figure
 from kneestab.report.tables import parameter_table
 
@@ -35,4 +37,5 @@ __all__ = ["consistency_figure", "emg_figure", "write_analysis_report", "write_b
            "multiplier_figure", "perturbation_figure", "regions_figure",
            "uncertain_sweeps_figure", "fourbar_figure", "geometric_functions_figure",
            "region_figure", "save_figure", "subplots", "trajectory_figure", "legpress_figure",
-           "write_fit_report", "sweep_map_figure", "parameter_table"]
+           "write_fit_report", "Samples", "read_samples_csv", "write_samples_csv",
+           "sweep_map_figure", "parameter_table"]
