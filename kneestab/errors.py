@@ -93,3 +93,8 @@ class BackendWarning(UserWarning):
 
 class LegPressFitWarning(UserWarning):
     """A leg-press fit did not converge or a parameter is not identifiable from the trials."""
+
+
+class TrialWarning(UserWarning):
+    """A trial was read or analysed with a repair the user should know of: marker gaps filled
+    by spline, EMG channels that name no knee muscle left out."""

@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from kneestab._files import atomic_write_text
+from kneestab._validate import finite
 from kneestab.data.trials import (
     KINDS,
     META_ENTRY,
@@ -38,12 +39,16 @@ from kneestab.data.trials import (
     LegPressTrial,
     TrialSource,
     check_emg_names,
+    check_filterable,
     check_plausible,
     check_range,
+    check_weight,
     checked_arrays,
     metadata_lines,
     name_from,
     parse_value,
+    resolve_mass,
+    signed_force,
 )
 from kneestab.errors import InputError, TrialError
 
@@ -162,6 +167,8 @@ def _lines(table: _Table) -> np.ndarray:
 
 def _time(table: _Table) -> np.ndarray:
     t = _column(table, "time")
+    if t.size >= 2:
+        _check_seconds(table, t)
     if t.size < 2:
         raise TrialError("has only one data row; a trial needs at least two samples",
                          file=table.path, line=table.rows[0][0])
@@ -173,6 +180,38 @@ def _time(table: _Table) -> np.ndarray:
                          f"{lines[i - 1]}; time must increase strictly", file=table.path,
                          line=int(lines[i]), column="time")
     return t
+
+
+#: sampling rates (Hz) of real recordings: motion capture 10 Hz and more, analog 10 kHz and less
+_PLAUSIBLE_RATES = (10.0, 1e4)
+
+
+def _check_seconds(table: _Table, t: np.ndarray) -> None:
+    """Refuse a time column whose steps are too long for seconds but would be a usual rate
+    in ms: "is time in ms?"."""
+    step = float(np.median(np.diff(t)))
+    lo, hi = _PLAUSIBLE_RATES
+    if step > 0 and 1.0 / step < lo and lo <= 1000.0 / step <= hi:
+        raise TrialError(f"time steps of {step:g} (a rate of {1 / step:.3g} Hz if in s) are "
+                         f"too long for a recording; is time in ms? (give 'time' in s: "
+                         f"{1000 / step:g} Hz)", file=table.path, line=table.rows[1][0],
+                         column="time")
+
+
+def _cropped(table: _Table, start, end) -> _Table:
+    """The rows whose time lies in [start, end] (s; None: the first or last row)."""
+    if start is None and end is None:
+        return table
+    t = _column(table, "time")
+    lo = t[0] if start is None else finite("start (s)", start)
+    hi = t[-1] if end is None else finite("end (s)", end)
+    if not lo < hi:
+        raise InputError(f"start ({lo:g} s) must come before end ({hi:g} s)")
+    rows = [row for row, ti in zip(table.rows, t) if lo - 1e-9 <= ti <= hi + 1e-9]
+    if len(rows) < 2:
+        raise TrialError(f"start={lo:g} s, end={hi:g} s keep {len(rows)} row(s); the "
+                         f"recording spans {t[0]:g}-{t[-1]:g} s", file=table.path)
+    return replace(table, rows=rows)
 
 
 def _meta_number(table: _Table, key: str, unit: str, *, positive=False, nonnegative=False,
@@ -213,13 +252,26 @@ def _ignored(table: _Table, used) -> tuple[str, ...]:
     return tuple(c for c in table.columns if c not in used and not c.lower().startswith("emg_"))
 
 
-def read_knee_bend_csv(path, *, model=None) -> KneeBendTrial:
-    """Read a knee-bend CSV (module docstring); ``model`` additionally checks the range."""
-    return knee_bend_from_table(read_table(path), model=model)
+def read_knee_bend_csv(path, *, mass: float | None = None, fallback_mass: float | None = None,
+                       force_sign="auto", start: float | None = None, end: float | None = None,
+                       model=None) -> KneeBendTrial:
+    """Read a knee-bend CSV (module docstring).
+
+    ``mass`` (kg) overrides the file's ``mass``; ``fallback_mass`` (e.g. the parameter
+    file's ``m``) is used if the file has none. ``force_sign="auto"`` makes the median force
+    positive, +1 or -1 forces a sign. ``start``, ``end`` (s) keep the rows between them.
+    ``model`` additionally checks the range. A mean force far from the body weight
+    (:func:`~kneestab.data.trials.check_weight`), fewer samples than the filters need, and a
+    time column in ms are refused.
+    """
+    return knee_bend_from_table(read_table(path), mass=mass, fallback_mass=fallback_mass,
+                                force_sign=force_sign, start=start, end=end, model=model)
 
 
-def knee_bend_from_table(table: _Table, *, model=None) -> KneeBendTrial:
+def knee_bend_from_table(table: _Table, *, mass=None, fallback_mass=None, force_sign="auto",
+                         start=None, end=None, model=None) -> KneeBendTrial:
     """Knee-bend trial from a parsed CSV table (:func:`read_knee_bend_csv`)."""
+    table = _cropped(table, start, end)
     t = _time(table)
     lines = _lines(table)
     if table.has("leg_extension"):
@@ -240,12 +292,19 @@ def knee_bend_from_table(table: _Table, *, model=None) -> KneeBendTrial:
         hx, hz, ax, az = (_column(table, c) for c in _MARKERS)
         X = np.hypot(hx - ax, hz - az)
         used, x_from = ["time", *_MARKERS, "force_z"], ", ".join(_MARKERS)
-    FG = _column(table, "force_z")
+    FG, sign = signed_force(_column(table, "force_z"), force_sign)
     emg = _emg_columns(table)
-    mass = _meta_number(table, "mass", "kg", positive=True)
+    in_file = _meta_number(table, "mass", "kg", positive=True) if "mass" in table.metadata \
+        else None
+    mass, mass_from = resolve_mass(mass, in_file, "metadata 'mass'", fallback_mass, table.path)
     source = TrialSource(table.path, "csv", x_from, lines=lines,
-                         ignored_columns=_ignored(table, used))
+                         ignored_columns=_ignored(table, used),
+                         details={"mass": mass_from, "force_sign": sign,
+                                  **({"part": f"start={start}, end={end} (s)"}
+                                     if start is not None or end is not None else {})})
     check_plausible(X, source, t)
+    check_filterable(t.size, table.path)
+    check_weight(FG, mass, mass_from, "column force_z", table.path)
     metadata = {k: v for k, v in table.metadata.items() if k not in ("name", "mass")}
     trial = KneeBendTrial(name_from(table.path, table.metadata), t, X, FG, mass, emg, metadata,
                           source)

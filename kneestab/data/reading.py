@@ -21,7 +21,13 @@ from kneestab.data.c3d_read import (
     read_knee_bend_c3d,
     read_leg_press_c3d,
 )
-from kneestab.data.csv_files import knee_bend_from_table, leg_press_from_table, read_table
+from kneestab.data.csv_files import (
+    knee_bend_from_table,
+    leg_press_from_table,
+    read_knee_bend_csv,
+    read_leg_press_csv,
+    read_table,
+)
 from kneestab.data.trials import LEG_PRESS_GROUP
 from kneestab.errors import InputError, TrialError
 
@@ -59,19 +65,27 @@ def read_trial(path, **options):
     if ext != ".csv":
         raise TrialError(f"unknown trial format {path.suffix or '(no extension)'!r}; "
                          "expected .csv or .c3d", file=path)
-    unknown = set(options) - {"model"}
-    if unknown:
-        raise InputError(f"option(s) {', '.join(sorted(unknown))} apply to C3D files only; "
-                         f"a CSV trial takes model=")
     table = read_table(path)
     cols = set(table.columns)
     if "force_z" in cols and "force" in cols:
         raise TrialError("has both 'force_z' (knee bend) and 'force' (leg press) columns; "
                          "keep one", file=path, line=table.header_line)
     if "force_z" in cols:
-        return knee_bend_from_table(table, **options)
+        return _with_options(knee_bend_from_table, read_knee_bend_csv, table, options,
+                             "a knee-bend CSV (a 'force_z' column)")
     if "force" in cols:
-        return leg_press_from_table(table, **options)
+        return _with_options(leg_press_from_table, read_leg_press_csv, table, options,
+                             "a leg-press CSV (a 'force' column)")
     raise TrialError("neither a 'force_z' column (knee-bend trial) nor a 'force' column "
                      f"(leg-press trial); columns are: {', '.join(table.columns)}",
                      file=path, line=table.header_line)
+
+
+def _with_options(parse, reader, table, options: dict, what: str):
+    """``parse(table, **options)``, or InputError naming the options ``reader`` lacks."""
+    allowed = set(inspect.signature(reader).parameters) - {"path"}
+    unknown = set(options) - allowed
+    if unknown:
+        raise InputError(f"{table.path}: option(s) {', '.join(sorted(unknown))} do not apply "
+                         f"to {what}; options: {', '.join(sorted(allowed))}")
+    return parse(table, **options)

@@ -21,13 +21,15 @@ the 1-based line of the file (CSV) or the frame (C3D). ``check_range(trial, mode
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from kneestab.errors import InputError, TrialRangeError
+from kneestab.data.processing import min_filter_samples
+from kneestab.errors import InputError, TrialError, TrialRangeError
 
 KINDS = ("concentric", "isometric")
 
@@ -187,6 +189,77 @@ def _unit_hint(value: float, lo: float, hi: float) -> str:
                 "segment lengths (lo, lu) against the subject and the marker placement")
     return ("the leg is more flexed than the knee geometry allows: check the model's segment "
             "lengths and the marker placement")
+
+
+def signed_force(F_raw: np.ndarray, force_sign) -> tuple[np.ndarray, float]:
+    """The force with ``force_sign`` applied, and the sign: "auto" makes the median positive
+    (a plate's channel usually gives the force *on* the plate); +1 or -1 forces a sign."""
+    if force_sign == "auto":
+        sign = 1.0 if np.median(F_raw) >= 0 else -1.0
+    elif not isinstance(force_sign, bool) and force_sign in (1, -1):
+        sign = float(force_sign)
+    else:
+        raise InputError(f"force_sign must be 'auto', 1 or -1, got {force_sign!r}")
+    return sign * F_raw, sign
+
+
+def resolve_mass(option, in_file, where_in_file: str, fallback, path) -> tuple[float, str]:
+    """The body mass (kg) and where it came from, in this order of precedence: ``option``
+    (``mass=``, ``--mass``), the file's ``in_file`` (``where_in_file``), ``fallback`` (the
+    parameter file's ``m``)."""
+    for value, src in ((option, "mass="), (in_file, where_in_file),
+                       (fallback, "the parameter file's m")):
+        if value is None:
+            continue
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"body mass ({src}) must be a number (kg), got {value!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise TrialError(f"body mass ({src}) must be > 0 kg, got {value:g}", file=path)
+        return value, src
+    raise TrialError(f"missing metadata 'mass' (kg): the file has no {where_in_file}; give "
+                     "mass=<kg> (--mass), or a parameter file with m", file=path)
+
+
+#: g (m/s^2) for the weight check of the readers (the model's own g is a parameter)
+GRAVITY = 9.81
+#: the mean vertical force of a knee-bend trial lies in this band of the body weight m g:
+#: over whole bends it equals m g (the centre of mass returns), and the part of a recording
+#: between cycles moves it by a few per cent; outside the band the mass, the force's unit or
+#: the platforms chosen are wrong, or the subject is not on them all the time
+WEIGHT_BAND = (0.5, 2.0)
+
+
+def check_weight(FG, mass: float, mass_from: str, force_from: str, path) -> None:
+    """Refuse a knee-bend trial whose mean vertical force lies outside :data:`WEIGHT_BAND`
+    of the body weight, with the likely causes."""
+    weight = mass * GRAVITY
+    ratio = float(np.mean(FG)) / weight
+    if WEIGHT_BAND[0] <= ratio <= WEIGHT_BAND[1]:
+        return
+    if ratio < 0:
+        hint = ("the force points down: is it the force on the plate? give force_sign=-1 or "
+                "'auto' (--force-sign)")
+    elif ratio < WEIGHT_BAND[0]:
+        hint = ("is the subject on the force platform(s) for the whole recording (cut the "
+                "recording with start/end, or choose the plates with force=)? is the force in "
+                "kN, or the mass too large?")
+    else:
+        hint = "is the mass (kg) too small, or the force in another unit than N?"
+    raise TrialError(f"the mean vertical force ({force_from}) is {np.mean(FG):.4g} N, "
+                     f"{ratio:.1%} of the body weight {weight:.4g} N ({mass:g} kg from "
+                     f"{mass_from}); a knee bend's mean force is close to its weight: {hint}",
+                     file=path)
+
+
+def check_filterable(n: int, path) -> None:
+    """Refuse a recording with fewer samples than the zero-lag low-pass filter of the
+    analysis needs (:func:`~kneestab.data.processing.min_filter_samples`)."""
+    need = min_filter_samples()
+    if n < need:
+        raise TrialError(f"has {n} samples; filtering a trial (zero-lag Butterworth, order 4) "
+                         f"needs at least {need}: the recording is too short", file=path)
 
 
 def name_from(path, metadata: dict) -> str:

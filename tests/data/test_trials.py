@@ -135,6 +135,9 @@ time,hip_x,hip_z,ankle_x,ankle_z,force_z,emg_vastus_lateralis,emg_biceps_femoris
 0.001,0.112,0.841,0.100,0.080,739.6,-0.000031,0.000007
 0.002,0.113,0.840,0.100,0.080,741.8,0.000025,0.000002
 """
+#: the README's example is three rows long; a trial needs enough samples to be filtered
+KNEE_BEND_ROWS = "".join(f"{0.003 + 0.001 * i:.3f},0.113,0.840,0.100,0.080,741.8,0.0,0.0\n"
+                         for i in range(16))
 
 LEG_PRESS_EXAMPLE = """\
 # kneestab leg-press trial
@@ -150,11 +153,15 @@ time,leg_extension,force
 
 
 def test_readme_examples_read(tmp_path):
-    (tmp_path / "bend.csv").write_text(KNEE_BEND_EXAMPLE)
+    (tmp_path / "short.csv").write_text(KNEE_BEND_EXAMPLE)
+    with pytest.raises(TrialError, match=r"short\.csv: has 3 samples; filtering a trial .* "
+                       "needs at least 16: the recording is too short"):
+        read_trial(tmp_path / "short.csv")
+    (tmp_path / "bend.csv").write_text(KNEE_BEND_EXAMPLE + KNEE_BEND_ROWS)
     (tmp_path / "press.csv").write_text(LEG_PRESS_EXAMPLE)
     b = read_trial(tmp_path / "bend.csv")
     assert b.name == "S1_bends_1" and b.mass == 75.2 and b.metadata == {"subject": "S1"}
-    assert b.X == pytest.approx(np.hypot([0.012, 0.012, 0.013], [0.762, 0.761, 0.760]))
+    assert b.X[:3] == pytest.approx(np.hypot([0.012, 0.012, 0.013], [0.762, 0.761, 0.760]))
     assert list(b.emg) == ["vastus_lateralis", "biceps_femoris"]
     assert b.source.x_from == "hip_x, hip_z, ankle_x, ankle_z"
     p = read_trial(tmp_path / "press.csv")
@@ -162,7 +169,7 @@ def test_readme_examples_read(tmp_path):
 
 
 def test_extra_columns_are_listed_not_used(tmp_path):
-    text = KNEE_BEND_EXAMPLE.replace("force_z,", "force_z,force_x,").replace(
+    text = (KNEE_BEND_EXAMPLE + KNEE_BEND_ROWS).replace("force_z,", "force_z,force_x,").replace(
         "737.9,", "737.9,1.0,").replace("739.6,", "739.6,2.0,").replace("741.8,", "741.8,3.0,")
     (tmp_path / "b.csv").write_text(text)
     assert read_trial(tmp_path / "b.csv").source.ignored_columns == ("force_x",)
@@ -176,7 +183,8 @@ time,leg_extension,force_z,emg_vl
 0.001,0.71,710.0,0.002
 0.002,0.72,720.0,0.003
 0.003,0.73,730.0,0.004
-"""  # data rows are lines 3-6
+""" + "".join(f"{0.004 + 0.001 * i:.3f},0.73,730.0,0.004\n" for i in range(16))
+# data rows are lines 3-22 (the edits below are in lines 3-6)
 
 
 def _edit(line: int, new: str | None) -> str:
@@ -268,8 +276,11 @@ def test_dispatch_and_unreadable_files(tmp_path):
     both.write_text(BASE.replace("emg_vl", "force"))
     with pytest.raises(TrialError, match="both 'force_z' .* and 'force'"):
         read_trial(both)
-    with pytest.raises(InputError, match=r"option\(s\) hip apply to C3D files only"):
-        read_trial(both, hip="RHIP")
+    bend = _write(tmp_path / "bend.csv", BASE)
+    with pytest.raises(InputError, match=r"bend\.csv: option\(s\) hip do not apply to a "
+                       r"knee-bend CSV \(a 'force_z' column\); options: end, fallback_mass, "
+                       "force_sign, mass, model, start"):
+        read_trial(bend, hip="RHIP")
     with pytest.raises(TrialError, match=r"unknown trial format '.txt'"):
         read_trial(tmp_path / "trial.txt")
     with pytest.raises(TrialError, match=r"missing\.csv: no such file"):
@@ -281,7 +292,7 @@ def test_dispatch_and_unreadable_files(tmp_path):
     with pytest.raises(TrialError, match="not a UTF-8 text file"):
         read_trial(binary)
     with pytest.raises(TrialError, match="no 'emg_<muscle>' column"):
-        read_emg_csv(_write(tmp_path / "e.csv", "time,x\n0,1\n1,2\n"))
+        read_emg_csv(_write(tmp_path / "e.csv", "time,x\n0,1\n0.001,2\n"))
 
 
 def _write(path: Path, text: str) -> Path:
@@ -412,8 +423,13 @@ def test_c3d_built_with_ezc3d(tmp_path):
      r"several hip markers match the default labels \(LHIP, RHIP\); choose one with hip="),
     (dict(labels=("GT", "MAL")), dict(force="Force.Fz1"), TrialError,
      r"no hip marker found by the default labels .* labels in the file: 'GT', 'MAL'"),
-    (dict(gap=slice(40, 43)), dict(force="Force.Fz1"), TrialError,
-     r"frame 41, label 'Subj:RHIP': marker data missing \(NaN\) for 3 frames \(frames 41-43\)"),
+    (dict(gap=slice(40, 60)), dict(force="Force.Fz1"), TrialError,
+     r"frame 41, label 'Subj:RHIP': marker data missing \(NaN\) for 20 frames \(frames 41-60, "
+     r"0.4-0.59 s; the recording spans 0-2.99 s\): longer than the 10 frames filled by spline; "
+     r"analyse the part without the gap with end=0.39 \(before it\) or start=0.6 \(after it\)"),
+    (dict(gap=slice(0, 3)), dict(force="Force.Fz1"), TrialError,
+     r"frame 1, .* for 3 frames \(frames 1-3, .*\): at the start of the recording, where there "
+     r"is nothing to interpolate from; .* with start=0.03 \(after it\)"),
     (dict(mass=None), dict(force="Force.Fz1"), TrialError,
      r"missing metadata 'mass' \(kg\): the file has no SUBJECT:MASS; give mass="),
     (dict(units="furlong"), dict(force="Force.Fz1"), TrialError,
@@ -423,8 +439,6 @@ def test_c3d_built_with_ezc3d(tmp_path):
      r"Subj:RHIP-Subj:RANK\) .* in mm instead of m\?"),
     (dict(analog_units=("V", "mV", "V")), dict(force="Force.Fz1"), TrialError,
      r"label 'Force.Fz1': force unit 'V' is not supported"),
-    (dict(analog=("Fz", "EMG", "EMG-BF"), analog_units=("N", "V", "V")), {}, TrialError,
-     r"label 'EMG': EMG label has no muscle name after the prefix 'EMG'"),
 ])
 def test_corrupt_c3d(tmp_path, build, options, error, match):
     path = tmp_path / "raw.c3d"
@@ -468,11 +482,14 @@ def test_c3d_keeps_a_time_offset_and_drops_only_the_unframed_tail(bend, tmp_path
     n = 1003  # (n - 1) is not a multiple of 5: the last 2 samples lie beyond the last frame
     late = KneeBendTrial("late", 1.0 + bend.t[:n], bend.X[:n], bend.FG[:n], 70.0)
     path = write_knee_bend_c3d(late, tmp_path / "late.c3d")
-    back = read_trial(path, force_sign=1)
+    with pytest.raises(TrialError, match=r"late\.c3d: the mean vertical force .* is -7\d\d.\d N, "
+                       r"-10\d.\d% of the body weight .* the force points down: is it the force "
+                       r"on the plate\? give force_sign=-1"):
+        read_trial(path, force_sign=1)      # the plate's own sign, as asked: refused
+    back = read_trial(path, force_sign=-1)
     assert back.t.size == 1001 and back.t[0] == 1.0
     np.testing.assert_allclose(back.t, late.t[:1001], atol=1e-12)
-    assert np.all(back.FG < 0)              # the plate's own sign, as asked
-    np.testing.assert_allclose(-back.FG, late.FG[:1001], rtol=1e-6)
+    np.testing.assert_allclose(back.FG, late.FG[:1001], rtol=1e-6)
 
 
 # --- leg press in C3D -------------------------------------------------------------------------
