@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from kneestab.cli import analyze, build, compare, demo, derive, fit, params, simulate_legpress
 from kneestab.errors import KneestabError
@@ -40,11 +41,25 @@ SUBCOMMANDS = (
 DEBUG_HELP = "show the traceback on errors"
 
 
+class _HelpFormatter(argparse.HelpFormatter):
+    """--help shows every option's default; options without one (None, a flag's False) or
+    whose text already states it show none."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (action.default not in (None, False, argparse.SUPPRESS) and "(default" not in text
+                and action.option_strings):
+            text += " (default: %(default)s)"
+        return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line: ``--debug`` (before or after the subcommand) and one
     subparser per entry of SUBCOMMANDS, its options added by its module."""
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    from kneestab import __version__
+    parser.add_argument("--version", action="version", version=f"kneestab {__version__}")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     # the same flag after the subcommand; SUPPRESS keeps one given before it
     common = argparse.ArgumentParser(add_help=False)
@@ -53,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for name, module, help_text, description in SUBCOMMANDS:
         command = sub.add_parser(name, parents=[common], help=help_text,
-                                 description=description)
+                                 description=description, formatter_class=_HelpFormatter)
         module.add_arguments(command)
         command.set_defaults(func=module.run)
     return parser
@@ -65,9 +80,17 @@ def main(argv=None) -> int:
     traceback)."""
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except (KneestabError, OSError) as exc:  # a clear one-line message, not a traceback
         if args.debug:
             raise
         print(f"kneestab: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (a trial repaired, a fit that did not converge, ...) as the one line
+    ``warning: ...`` on stderr, like every other warning of the command line."""
+    print(f"warning: {message}", file=sys.stderr)

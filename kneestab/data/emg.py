@@ -44,6 +44,12 @@ class Agreement(Reported):
         """Every figure of the agreement."""
         return dict(self.__dict__)
 
+    def __str__(self):
+        """``r = 0.35 at 0 ms, 0.90 at 48 ms``: Pearson's r at zero lag and at the best lag
+        (the one wording of the agreement on the console, in reports and figures)."""
+        return (f"r = {self.pearson_r:.2f} at 0 ms, {self.r_at_best_lag:.2f} at "
+                f"{1000 * self.best_lag:.0f} ms")
+
 
 def group_of(muscle: str) -> str | None:
     """"extensor", "flexor" or None from a channel's muscle name."""

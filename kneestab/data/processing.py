@@ -403,3 +403,57 @@ def mean_sd(per_cycle: dict, *, skip_nan: bool = False) -> dict[str, MeanSD]:
             raise InputError(f"{name}: the standard deviation exceeds the float range")
         out[name] = MeanSD(mean, sd, int(a.size))
     return out
+
+
+# --- gaps and filter length -------------------------------------------------------------------
+#: Longest marker gap (frames) :func:`fill_gaps` fills. Knee bends take about 0.7 s [paper]:
+#: ten frames at 100 Hz (0.1 s) are an eighth of a bend, where a cubic spline through the
+#: neighbouring frames still follows a 1.5 Hz oscillation to about a millimetre.
+MAX_GAP_FRAMES = 10
+
+
+class Gap(NamedTuple):
+    """A run of missing samples: indices ``first``..``last`` (inclusive, 0-based)."""
+    first: int
+    last: int
+
+    @property
+    def size(self) -> int:
+        """Samples in the gap."""
+        return self.last - self.first + 1
+
+
+def gaps(values) -> list[Gap]:
+    """The runs of non-finite entries of a 1-D array."""
+    bad = ~np.isfinite(np.asarray(values, dtype=float))
+    edges = np.flatnonzero(np.diff(np.r_[0, bad.astype(np.int8), 0]))
+    return [Gap(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def fill_gaps(values, max_gap: int = MAX_GAP_FRAMES) -> tuple[np.ndarray, list[Gap]]:
+    """``values`` (1-D, uniformly sampled) with interior gaps of at most ``max_gap`` samples
+    filled by a cubic spline through every defined sample, and the gaps filled.
+
+    Gaps that are longer, or touch the first or last sample (nothing to interpolate from on
+    one side), are left as they are: the caller refuses or cuts them.
+    """
+    values = np.array(values, dtype=float)
+    found = [g for g in gaps(values)
+             if g.size <= max_gap and g.first > 0 and g.last < values.size - 1]
+    if found:
+        from scipy.interpolate import CubicSpline
+        ok = np.isfinite(values)
+        idx = np.arange(values.size)
+        spline = CubicSpline(idx[ok], values[ok]) if ok.sum() >= 4 else None
+        for g in found:
+            span = idx[g.first:g.last + 1]
+            values[span] = (spline(span) if spline is not None
+                            else np.interp(span, idx[ok], values[ok]))
+    return values, found
+
+
+def min_filter_samples(order: int = 4) -> int:
+    """Fewest samples a zero-lag low-pass of ``order`` (:func:`lowpass`) can filter: SciPy's
+    sosfiltfilt pads by 3 x (2 x sections + 1) samples and needs more than that."""
+    sections = (int(order) + 1) // 2
+    return 3 * (2 * sections + 1) + 1

@@ -34,8 +34,16 @@ from kneestab.errors import InputError, TrialError
 _LEG_PRESS_ONLY = ("load_mass", "inclination_deg", "kind")
 
 
-def read_trial(path, **options):
+#: read_trial(expect=...): the kinds of trial, and what makes a file one
+KIND_MARKS = {"knee_bend": "a knee-bend trial (CSV: a 'force_z' column; C3D: no LEGPRESS group)",
+              "leg_press": "a leg-press trial (CSV: a 'force' column; C3D: a LEGPRESS group)"}
+
+
+def read_trial(path, *, expect: str | None = None, **options):
     """Read a trial, choosing the reader by extension and content.
+
+    ``expect="knee_bend"`` or ``"leg_press"`` refuses a file of the other kind before its
+    options are applied, naming the file and what makes it that kind.
 
     ``.csv``: ``force_z`` column -> :func:`read_knee_bend_csv`, ``force`` column ->
     :func:`read_leg_press_csv`. ``.c3d``: :func:`read_leg_press_c3d` if the file has a
@@ -45,11 +53,15 @@ def read_trial(path, **options):
     ``model.valid_range`` (:func:`check_range`).
     """
     path = Path(path)
+    if expect is not None and expect not in KIND_MARKS:
+        raise InputError(f"expect must be one of {', '.join(KIND_MARKS)} or None, got "
+                         f"{expect!r}")
     ext = path.suffix.lower()
     if ext == ".c3d":
         data = load_c3d(path)
         leg_press = (LEG_PRESS_GROUP in data.params
                      or any(options.get(k) is not None for k in _LEG_PRESS_ONLY))
+        _expected(path, "leg_press" if leg_press else "knee_bend", expect)
         reader = read_leg_press_c3d if leg_press else read_knee_bend_c3d
         allowed = set(inspect.signature(reader).parameters) - {"path"}
         unknown = set(options) - allowed
@@ -70,6 +82,8 @@ def read_trial(path, **options):
     if "force_z" in cols and "force" in cols:
         raise TrialError("has both 'force_z' (knee bend) and 'force' (leg press) columns; "
                          "keep one", file=path, line=table.header_line)
+    if cols & {"force_z", "force"}:
+        _expected(path, "knee_bend" if "force_z" in cols else "leg_press", expect)
     if "force_z" in cols:
         return _with_options(knee_bend_from_table, read_knee_bend_csv, table, options,
                              "a knee-bend CSV (a 'force_z' column)")
@@ -89,3 +103,9 @@ def _with_options(parse, reader, table, options: dict, what: str):
         raise InputError(f"{table.path}: option(s) {', '.join(sorted(unknown))} do not apply "
                          f"to {what}; options: {', '.join(sorted(allowed))}")
     return parse(table, **options)
+
+
+def _expected(path, kind: str, expect: str | None) -> None:
+    if expect is not None and kind != expect:
+        raise TrialError(f"is {KIND_MARKS[kind]}; {KIND_MARKS[expect].split(' (')[0]} is "
+                         "needed here", file=path)

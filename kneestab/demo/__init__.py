@@ -66,7 +66,7 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
     s = analysis.result.summary()
     say(2, f"   {model!r}: stable and feasible {s['fraction_stable_and_feasible']:.0%} of "
              f"the trial, {len(analysis.cycles)} cycles; " + "; ".join(
-                 f"EMG {a.muscle}: r = {a.r_at_best_lag:.2f} at {1000 * a.best_lag:.0f} ms"
+                 f"EMG {a.muscle}: {a}"
                  for a in analysis.agreements))
     for w in analysis.warnings:
         say(2, f"   warning: {w}")

@@ -9,6 +9,7 @@ import numpy as np
 
 from kneestab.report.bundle import write_bundle
 from kneestab.report.figures import subplots, trajectory_figure
+from kneestab.report.samples import write_samples_csv
 
 
 def markdown(analysis) -> str:
@@ -23,6 +24,9 @@ def _markdown(d: dict) -> str:
              f"{inp['samples']} samples over {inp['duration_s']:.3g} s at {inp['rate_hz']:.4g} Hz; "
              f"body mass {inp['mass_kg']:g} kg; low-pass {inp['cutoff_markers_hz']:g} Hz "
              f"(markers), {inp['cutoff_force_hz']:g} Hz (force).", ""]
+    if inp.get("read_as"):
+        lines += ["Read as: " + "; ".join(f"{k} {v}" for k, v in inp["read_as"].items()
+                                         if v not in ("", None)) + ".", ""]
     if d["warnings"]:
         lines += ["## Warnings", ""] + [f"- {w}" for w in d["warnings"]] + [""]
     fc = d["force_consistency"]
@@ -55,7 +59,8 @@ def _markdown(d: dict) -> str:
                          f"{a['r_at_best_lag']:.2f} |")
         lines += ["", "A positive lag means the EMG leads the prediction (electromechanical "
                   "delay).", ""]
-    lines += ["Figures: trajectory.png (X, V, FG, G, activations, eigenvalues), "
+    lines += ["Per-sample results (with units and the cycle number): samples.csv.",
+              "Figures: trajectory.png (X, V, FG, G, activations, eigenvalues), "
               "force_consistency.png" + (", emg.png" if d["emg"]["agreement"] else "") + ".", ""]
     return "\n".join(lines)
 
@@ -71,8 +76,7 @@ def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
         for a in agreements:
             if a.group == group:
                 ax.plot(t, percent_mvc[a.muscle] / 100, lw=1,
-                        label=f"EMG {a.muscle}: r = {a.pearson_r:.2f}, "
-                              f"lag {1000 * a.best_lag:.0f} ms")
+                        label=f"EMG {a.muscle}: {a}")
         ax.set_ylabel(f"{group} activation (1 = 100 % MVC)")
         ax.legend(fontsize=8, loc="upper right")
     axes[1].set_xlabel("t (s)")
@@ -92,8 +96,24 @@ def consistency_figure(kin, title: str | None = None):
     return fig
 
 
+#: the files write_report may write (the CLI's --out check and --overwrite use them)
+FILES = ("analysis.json", "analysis.md", "samples.csv", "trajectory.png",
+         "force_consistency.png", "emg.png")
+
+
+def cycle_numbers(n: int, cycles) -> np.ndarray:
+    """Per sample: the number (1, 2, ...) of the cycle it lies in, 0 outside every cycle (a
+    cycle's last sample is the next one's first: it counts for the next)."""
+    number = np.zeros(n, dtype=np.int64)
+    for k, (i0, i1) in enumerate(cycles, start=1):
+        number[i0:i1 + 1] = k
+    return number
+
+
 def write_report(analysis, out) -> dict[str, Path]:
-    """analysis.json, analysis.md and figures into ``out`` (atomic writes)."""
+    """analysis.json, analysis.md, samples.csv (every per-sample result with its unit and the
+    cycle number, :func:`~kneestab.report.samples.write_samples_csv`) and figures into ``out``
+    (atomic writes)."""
     m = analysis.model
     figures = {"trajectory": trajectory_figure(
                    analysis.result, f"{analysis.trial.name}: knee={m.knee}, flexor={m.flexor}"),
@@ -101,4 +121,7 @@ def write_report(analysis, out) -> dict[str, Path]:
     if analysis.agreements:
         figures["emg"] = emg_figure(analysis.result, analysis.emg_percent, analysis.agreements)
     d = analysis.to_dict()
-    return write_bundle(out, "analysis", d, _markdown(d), figures)
+    res = analysis.result
+    samples = write_samples_csv(res, Path(out) / "samples.csv", extra={
+        "cycle": (cycle_numbers(len(res), analysis.cycles), "")})
+    return {"samples": samples, **write_bundle(out, "analysis", d, _markdown(d), figures)}

@@ -3,6 +3,8 @@ the comparison's JSON-ready dictionary (so a report can be rebuilt from compare.
 compare.json and the figures."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from kneestab.report.bundle import write_bundle
@@ -15,6 +17,7 @@ from kneestab.report.compare_figures import (
     uncertain_sweeps_figure,
 )
 from kneestab.report.figures import fourbar_figure, geometric_functions_figure
+from kneestab.report.samples import write_samples_csv
 from kneestab.report.sweeps import sweep_map_figure
 
 
@@ -213,17 +216,24 @@ def _cycle_markdown(d: dict) -> list[str]:
     return lines + [""]
 
 
+#: the files write_report may write (the CLI's --out check and --overwrite use them)
+FILES = ("compare.json", "compare.md", "samples_*.csv", "eigenvalues.png", "activations.png",
+         "geometric_functions.png", "fourbar.png", "activation_regions.png",
+         "floquet_multipliers.png", "perturbations.png", "sweeps_uncertain_parameters.png",
+         "sweep_force_length_*.png")
+
+
 def write_report(comparison, out) -> dict:
     """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
     d = comparison.to_dict()
-    mcr = next(v.model for v in comparison.variants if v.knee == "mcr")
-    hinge = next(v.model for v in comparison.variants if v.knee == "hinge")
+    knees = {v.knee: v.model for v in comparison.variants}    # one model per knee
     figures = {
         "eigenvalues": eigenvalue_figure(comparison),
         "activations": activation_figure(comparison),
-        "geometric_functions": geometric_functions_figure([hinge, mcr]),
-        "fourbar": fourbar_figure(mcr),
+        "geometric_functions": geometric_functions_figure(list(knees.values())),
     }
+    if "mcr" in knees:
+        figures["fourbar"] = fourbar_figure(knees["mcr"])
     if all(v.cycle is not None for v in comparison.variants):
         studies = {v.label: v.cycle for v in comparison.variants}
         figures["activation_regions"] = regions_figure(comparison)
@@ -235,4 +245,7 @@ def write_report(comparison, out) -> dict:
         if "force_length_extensor" in v.sweeps:
             figures[f"sweep_force_length_{v.knee}_{v.flexor}"] = sweep_map_figure(
                 v.sweeps["force_length_extensor"], f"{v.label}: extensor force-length limb widths")
-    return write_bundle(out, "compare", d, _markdown(d), figures)
+    samples = {f"samples_{v.knee}_{v.flexor}": write_samples_csv(
+        v.result, Path(out) / f"samples_{v.knee}_{v.flexor}.csv")
+        for v in comparison.variants + comparison.checks}
+    return {**samples, **write_bundle(out, "compare", d, _markdown(d), figures)}

@@ -33,9 +33,16 @@ def eigenvalue_figure(comparison):
     return fig
 
 
+def _variant_panels(n: int):
+    """(Figure, axes 2-D) with a panel per variant: 2 x 2 for the paper's four, else a row."""
+    rows, cols = (2, 2) if n == 4 else (1, n)
+    return subplots(rows, cols, figsize=(5.5 * cols, 3.25 * rows + 0.5 * (rows == 1)),
+                    sharex=True, sharey=True, squeeze=False)
+
+
 def activation_figure(comparison):
-    """Minimal activations Ee, Ef of the four variants over the cycle."""
-    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
+    """Minimal activations Ee, Ef of each variant over the cycle."""
+    fig, axes = _variant_panels(len(comparison.variants))
     for ax, v in zip(axes.ravel(), comparison.variants):
         r = v.result
         ax.plot(r.t, r.Ee, label="$E_e$")
@@ -145,7 +152,7 @@ def perturbation_figure(studies: dict):
 
 def regions_figure(comparison):
     """The region of stabilising flexor activations over the cycle, one panel per variant."""
-    fig, axes = subplots(2, 2, figsize=(11, 6.5), sharex=True, sharey=True)
+    fig, axes = _variant_panels(len(comparison.variants))
     for ax, v in zip(axes.ravel(), comparison.variants):
         res = v.result
         region = activation_region(res)
@@ -155,7 +162,7 @@ def regions_figure(comparison):
                 label="minimal solution")
         ax.set_title(f"{v.label}: region exists over {region.exists.mean():.0%}")
         ax.set_ylim(-0.02, 1.02)
-    for ax in axes[1]:
+    for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     for ax in axes[:, 0]:
         ax.set_ylabel("flexor activation Ef (1)")

@@ -15,7 +15,7 @@ import numpy as np
 
 from kneestab._protocol import Reported
 from kneestab.core import Result
-from kneestab.data.emg import Agreement, compare_emg, emg_envelope, normalise_emg
+from kneestab.data.emg import Agreement, compare_emg, emg_envelope, group_of, normalise_emg
 from kneestab.data.processing import (
     CUTOFF_EMG,
     CUTOFF_FORCE,
@@ -66,7 +66,9 @@ class Analysis(Reported):
                        "cutoff_markers_hz": self.kinematics.cutoff_markers,
                        "cutoff_force_hz": self.kinematics.cutoff_force,
                        "emg_channels": list(self.emg_percent),
-                       "source": getattr(getattr(self.trial, "source", None), "path", None)},
+                       "source": getattr(getattr(self.trial, "source", None), "path", None),
+                       "read_as": dict(getattr(getattr(self.trial, "source", None), "details",
+                                               None) or {})},
             "model": {"knee": self.model.knee, "flexor": self.model.flexor,
                       "parameters": dict(self.model.params)},
             "force_consistency": {k: getattr(cons, k) for k in
@@ -101,25 +103,27 @@ def _per_cycle(res: Result, cycles) -> dict[str, list[float]]:
 
 def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None,
             cutoff_markers: float = CUTOFF_MARKERS, cutoff_force: float = CUTOFF_FORCE,
-            cutoff_emg: float = CUTOFF_EMG, mass_from_params: bool = False) -> Analysis:
+            cutoff_emg: float = CUTOFF_EMG) -> Analysis:
     """Analyse a ``KneeBendTrial`` with ``model``.
 
     ``mvc``: {muscle: MVC amplitude (V)} (``kneestab.data.emg.mvc_amplitude``, same envelope
     cut-off); channels without one are normalised to their own peak over the trial, with a
-    warning (that is not %MVC). The model's body mass is set to the trial's unless
-    ``mass_from_params`` (a difference is a warning either way).
+    warning (that is not %MVC). ``groups``: {muscle: "extensor" | "flexor"} for channels whose
+    name does not say it (:func:`~kneestab.data.emg.group_of`); a channel of no group is left
+    out, with a warning. The body mass is the trial's (the readers take it from ``mass=``,
+    then the file, then the parameter file: README, Measured trials); a model whose ``m``
+    differs from it is a warning.
     """
     warnings = []
     m_param = model.params["m"]
     if abs(m_param - trial.mass) > 1e-9 * trial.mass:
-        if mass_from_params:
+        if m_param != model.parameter_info["m"].default:
+            source = getattr(trial, "source", None)
+            where = source.details.get("mass") if source is not None else None
             warnings.append(f"the parameters' body mass {m_param:g} kg differs from the "
-                            f"trial's {trial.mass:g} kg; the parameters' is used")
-        else:
-            if m_param != model.parameter_info["m"].default:
-                warnings.append(f"the parameters' body mass {m_param:g} kg is replaced by the "
-                                f"trial's {trial.mass:g} kg")
-            model = model.with_params(m=trial.mass)
+                            f"trial's {trial.mass:g} kg"
+                            + (f" ({where})" if where else "") + "; the trial's is used")
+        model = model.with_params(m=trial.mass)
     # FG is checked against the mass the model uses (Eq. 10)
     kin = knee_bend_kinematics(replace(trial, mass=model.params["m"]), cutoff_markers,
                                cutoff_force, g=model.params["g"])
@@ -135,9 +139,27 @@ def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None
         warnings.append("no complete knee-bend cycle found; results cover the whole trial")
     emg_percent, how = {}, {}
     mvc = dict(mvc or {})
-    if trial.emg:
+    groups = dict(groups or {})
+    for what, given in (("MVC", mvc), ("a muscle group", groups)):
+        unknown = [m for m in given if m not in trial.emg]
+        if unknown:
+            raise InputError(f"{what} given for muscle(s) {', '.join(unknown)} that the trial "
+                             f"has no EMG of; the trial has {', '.join(trial.emg) or 'no EMG'}")
+    bad = {m: g for m, g in groups.items() if g not in ("extensor", "flexor")}
+    if bad:
+        raise InputError(f"muscle groups must be 'extensor' or 'flexor', got {bad}")
+    emg = {}
+    for muscle, raw in trial.emg.items():
+        groups.setdefault(muscle, group_of(muscle))
+        if groups[muscle] is None:
+            warnings.append(f"EMG {muscle}: the name says neither extensor nor flexor; left out "
+                            f"(give its group: groups={{{muscle!r}: 'extensor'}}, --emg-group "
+                            f"{muscle}=extensor)")
+        else:
+            emg[muscle] = raw
+    if emg:
         rate = sampling_rate(trial.t)
-        for muscle, raw in trial.emg.items():
+        for muscle, raw in emg.items():
             env = emg_envelope(raw, rate, cutoff_emg)
             if muscle in mvc:
                 emg_percent[muscle] = normalise_emg(env, mvc[muscle])
@@ -147,10 +169,6 @@ def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None
                 how[muscle] = "percent of its own peak in the trial (no MVC recording)"
                 warnings.append(f"EMG {muscle}: no MVC recording given; normalised to its own "
                                 "peak, so the RMS difference is not meaningful")
-        unknown = [m for m in mvc if m not in trial.emg]
-        if unknown:
-            raise InputError(f"MVC given for muscle(s) {', '.join(unknown)} that the trial has "
-                             f"no EMG of; the trial has {', '.join(trial.emg)}")
     agreements = compare_emg(res, emg_percent, groups) if emg_percent else []
     if agreements and res.feasible.mean() < LOW_FEASIBLE:
         warnings.append(f"the minimal activations are feasible over only "

@@ -143,7 +143,17 @@ class Comparison(Reported):
     checks: list[VariantComparison]  # the geometric biarticular path beside the approximation
 
     def headline(self) -> dict:
+        """The paper's claim (of the four variants only MCR bi is stable with feasible
+        activations over the whole cycle) against this comparison; ``reproduced`` is None
+        when only some of the four variants were compared."""
         whole = sorted(v.label for v in self.variants if v.whole_cycle)
+        if len(self.variants) < len(PAPER_VARIANTS):
+            best = max(self.variants, key=lambda v: v.ok.mean())
+            text = (f"Of the variants compared ({', '.join(v.label for v in self.variants)}), "
+                    f"stable over the whole cycle: {', '.join(whole) if whole else 'none'} (the "
+                    f"paper, of all four: only MCR bi). The best is {best.label}, stable and "
+                    f"feasible over {best.ok.mean():.0%} of the cycle.")
+            return {"reproduced": None, "whole_cycle_stable": whole, "statement": text}
         reproduced = whole == ["MCR bi"]
         if reproduced:
             text = ("Reproduced: only MCR + biarticular flexor is stable with feasible "
@@ -226,10 +236,13 @@ def coactivation_study(model: Model, res, levels) -> dict:
 def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
             sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
+            knee: str | None = None, flexor: str | None = None,
             progress=None) -> Comparison:
     """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
 
     Without a trajectory the default knee bend is used (``samples`` over one cycle).
+    ``knee`` ("hinge"/"mcr") and ``flexor`` ("mono"/"bi") restrict the comparison to the
+    variants with that knee or flexor (the geometric check runs with the biarticular ones).
     ``params`` overrides parameters wherever a variant has them (e.g. ``m``, ``fiso_e``).
     ``sweeps``: also research question (d), the force-length slopes and plateau width, and
     1-D sweeps of the most uncertain assumed parameters (``kneestab.studies.sweeps``), per variant;
@@ -241,12 +254,16 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     perturbation responses.
     ``progress(done, total, message)`` is told about the sweeps and the dynamics, per variant.
     """
-    models = _models(params, PAPER_VARIANTS + [("hinge", "bi_geometric"),
-                                               ("mcr", "bi_geometric")])
+    chosen = [k for k in PAPER_VARIANTS if knee in (None, k[0]) and flexor in (None, k[1])]
+    if not chosen:
+        raise InputError(f"no variant of the paper has knee={knee!r} and flexor={flexor!r}; "
+                         f"the variants: {', '.join('/'.join(k) for k in PAPER_VARIANTS)}")
+    geometric = [(k, "bi_geometric") for k, f in chosen if f == "bi"]
+    models = _models(params, chosen + geometric)
     if X is None:
         if V is not None or FG is not None:
             raise InputError("give X, V and FG together (or none for the default knee bend)")
-        m = models[PAPER_VARIANTS[0]].params
+        m = models[chosen[0]].params
         t, X, V, FG = knee_bend(samples, m=m["m"], g=m["g"])
     elif V is None or FG is None:
         raise InputError("give X, V and FG together (or none for the default knee bend)")
@@ -261,7 +278,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
         model = models[key]
         return VariantComparison(*key, model, model.evaluate(X, V, FG, t=t))
 
-    variants = [run(key) for key in PAPER_VARIANTS]
+    variants = [run(key) for key in chosen]
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
     from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
@@ -282,7 +299,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             done += 1
             report(progress, done, steps, f"{v.label}: Floquet, perturbations"
                    + (", optimum" if optimum else "") + ", sensitivities")
-    checks = [run(("hinge", "bi_geometric")), run(("mcr", "bi_geometric"))]
+    checks = [run(key) for key in geometric]
     if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
         for v in checks:
             v.sweeps = {"hip_knee_ratio": sw.sweep(v.model, {"hip_knee_ratio":

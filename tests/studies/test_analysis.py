@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import kneestab
 from kneestab.data import write_csv, write_emg_csv
 from kneestab.data.emg import mvc_amplitude
 from kneestab.demo import synthetic
+from kneestab.errors import InputError
 from kneestab.report.analysis import markdown, write_report
 from kneestab.studies.analysis import analyze
 
@@ -51,10 +53,31 @@ def test_analysis_of_a_synthetic_trial(subject):
 
 def test_warnings_say_what_is_doubtful(subject):
     model, trial, _ = subject
-    a = analyze(trial, model.with_params(m=90.0), mass_from_params=True)
-    assert any("body mass 90 kg differs" in w for w in a.warnings)
-    assert any("FG vs m(A+g)" in w or "force consistency" in w for w in a.warnings)
+    a = analyze(trial, model.with_params(m=90.0))
+    assert any(f"body mass 90 kg differs from the trial's {trial.mass:g} kg" in w
+               and "the trial's is used" in w for w in a.warnings)
+    assert a.model.params["m"] == trial.mass
+    heavy = analyze(replace(trial, mass=90.0), model)   # FG carries 75 kg, not 90
+    assert any("FG vs m(A+g)" in w or "force consistency" in w for w in heavy.warnings)
     assert any("no MVC recording" in w for w in a.warnings)
+
+
+def test_emg_channels_of_no_muscle_group_are_left_out_with_a_warning(subject):
+    model, trial, _ = subject
+    emg = {**trial.emg, "1": trial.emg["vastus_lateralis"], "2": trial.emg["biceps_femoris"]}
+    a = analyze(replace(trial, emg=emg), model)
+    assert {x.muscle for x in a.agreements} == {"vastus_lateralis", "biceps_femoris"}
+    assert any("EMG 1: the name says neither extensor nor flexor; left out (give its group: "
+               "groups={'1': 'extensor'}, --emg-group 1=extensor)" in w for w in a.warnings)
+    grouped = analyze(replace(trial, emg=emg), model, groups={"1": "extensor", "2": "flexor"})
+    by_name = {x.muscle: x for x in grouped.agreements}
+    assert by_name["1"].group == "extensor" and by_name["2"].group == "flexor"
+    assert by_name["1"].pearson_r == pytest.approx(by_name["vastus_lateralis"].pearson_r)
+    with pytest.raises(InputError, match=r"a muscle group given for muscle\(s\) soleus that "
+                       "the trial has no EMG of"):
+        analyze(trial, model, groups={"soleus": "flexor"})
+    with pytest.raises(InputError, match="must be 'extensor' or 'flexor'"):
+        analyze(trial, model, groups={"vastus_lateralis": "agonist"})
 
 
 def test_report_files(subject, tmp_path):

@@ -1,0 +1,43 @@
+"""The output folder of a subcommand, checked before any work is done.
+
+Every report module declares the files it may write (``FILES``, glob patterns). A folder that
+already holds such files from an earlier run is refused - new results beside stale ones would
+read as one run - unless ``--overwrite``, which removes exactly those files and nothing else.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from kneestab.errors import InputError
+
+
+def prepare_out(out, patterns, overwrite: bool) -> Path:
+    """Check ``out`` (a folder, or a path where one can be created, writable), refuse or
+    (``overwrite``) remove the files matching ``patterns`` left by an earlier run."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file, not a folder; give a folder")
+    existing = out
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"--out {out}: cannot write into {existing}; give another folder")
+    if not out.is_dir():
+        return out
+    stale = sorted({p for pattern in patterns for p in out.glob(pattern) if p.is_file()})
+    if stale and not overwrite:
+        names = ", ".join(p.name for p in stale[:6]) + (" ..." if len(stale) > 6 else "")
+        raise InputError(f"--out {out}: holds {len(stale)} file(s) of an earlier run ({names}); "
+                         "give --overwrite to replace them, or another --out")
+    for p in stale:
+        p.unlink()
+    return out
+
+
+def add_out_arguments(parser, default: str) -> None:
+    """``--out`` and ``--overwrite``."""
+    parser.add_argument("--out", default=default, help="output folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the files of an earlier run in --out (only the files "
+                        "kneestab writes there are removed)")
