@@ -98,7 +98,8 @@ def run(args) -> int:
 
     out = prepare_out(args.out, FILES, args.overwrite)
     model, params_mass = model_from(args.params, args.knee, args.flexor)
-    trial = read_trial(args.trial, expect="knee_bend", **trial_options(args, params_mass))
+    trial = read_trial(args.trial, expect="knee_bend", model=model,
+                       **trial_options(args, params_mass))
     groups = pairs(args.emg_group, "--emg-group", "MUSCLE=GROUP", "vastus_lateralis=extensor")
     print(f"analysing {trial.name} ({trial.t.size} samples, {len(trial.emg)} EMG channels) "
           f"with {model!r} ...", file=sys.stderr, flush=True)

@@ -67,7 +67,7 @@ def run(args) -> int:
     out = prepare_out(args.out, FILES, args.overwrite)
     if args.trial and args.trajectory:
         raise InputError("give --trial or --trajectory, not both")
-    params = _params(args.params)
+    params = _params(args.params, args.knee, args.flexor)
     options = {"dynamics": not args.no_dynamics, "optimum": not args.no_optimum,
                "knee": args.knee, "flexor": args.flexor, "params": params,
                "progress": progress}
@@ -89,49 +89,43 @@ def run(args) -> int:
     return 0
 
 
-def _params(path) -> dict:
-    """The parameter file's values (leg-press-only entries and the [model] table left out)."""
+def _params(path, knee, flexor) -> dict:
+    """The parameter file's values that the variants compared have (leg-press-only entries
+    and the [model] table left out; those of other variants, e.g. the hinge's with --knee
+    mcr, left out with a note)."""
     if not path:
         return {}
+    from kneestab.core import Model
     from kneestab.data import legpress_only_names, read_params
+    from kneestab.studies.compare import PAPER_VARIANTS
     params, _ = read_params(path)
-    return {k: v for k, v in params.items() if k not in legpress_only_names()}
+    params = {k: v for k, v in params.items() if k not in legpress_only_names()}
+    known = set().union(*(Model(*k).params for k in PAPER_VARIANTS
+                          if knee in (None, k[0]) and flexor in (None, k[1])))
+    unused = sorted(k for k in params if k not in known)
+    if unused:
+        print(f"note: {path}: parameters not used by the variants compared: "
+              f"{', '.join(unused)}", file=sys.stderr)
+    return {k: v for k, v in params.items() if k in known}
 
 
 def trial_cycle(args, params: dict):
-    """t, X, V, FG of one cycle of ``--trial`` (read and filtered as analyze does), the body
-    mass, and a sentence saying which cycle and why."""
-    import numpy as np
-
+    """One cycle of ``--trial`` (:func:`kneestab.studies.compare.trial_cycle`): t, X, V, FG,
+    the body mass and a sentence saying which cycle and why."""
     from kneestab.cli.analyze import trial_options
     from kneestab.data import read_trial
-    from kneestab.data.processing import detect_cycles, knee_bend_kinematics
-    from kneestab.errors import InputError, NoCycleError
+    from kneestab.errors import InputError
+    from kneestab.studies.compare import trial_cycle as cycle_of
     trial = read_trial(args.trial, expect="knee_bend", **trial_options(args, params.get("m")))
-    g = params.get("g", 9.81)
-    kin = knee_bend_kinematics(trial, args.cutoff_markers, args.cutoff_force, g=g)
-    cycles = detect_cycles(kin.t, kin.X)
-    if not cycles:
-        raise NoCycleError(f"{args.trial}: no complete knee-bend cycle found; compare needs one")
-    durations = [kin.t[b] - kin.t[a] for a, b in cycles]
-    if args.cycle == "median":
-        k = int(np.argsort(durations)[(len(cycles) - 1) // 2])
-        why = "the cycle of median duration"
-    else:
+    cycle = args.cycle
+    if cycle != "median":
         try:
-            k = int(args.cycle) - 1
+            cycle = int(cycle)
         except ValueError:
             raise InputError(f"--cycle {args.cycle!r}: give a number or 'median'") from None
-        if not 0 <= k < len(cycles):
-            raise InputError(f"--cycle {args.cycle}: {args.trial} has {len(cycles)} cycle(s), "
-                             "numbered from 1")
-        why = "as asked (--cycle)"
-    a, b = cycles[k]
-    sl = slice(a, b)            # one cycle without its end point, as --trajectory
-    how = (f"{trial.name}: cycle {k + 1} of {len(cycles)} ({why}), "
-           f"{kin.t[a]:.3g}-{kin.t[b]:.3g} s, {durations[k]:.3g} s long, body mass "
-           f"{kin.mass:g} kg ({trial.source.details.get('mass', 'the trial')})")
-    return kin.t[sl] - kin.t[a], kin.X[sl], kin.V[sl], kin.FG[sl], kin.mass, how
+    c = cycle_of(trial, cycle, cutoff_markers=args.cutoff_markers,
+                 cutoff_force=args.cutoff_force, g=params.get("g", 9.81))
+    return c.t, c.X, c.V, c.FG, c.mass, c.description
 
 
 def read_trajectory(path):

@@ -7,9 +7,12 @@ from pathlib import Path
 
 def add_arguments(parser) -> None:
     """The options of ``kneestab demo``."""
-    parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    parser.add_argument("--out", default="out/demo", help="output folder")
     parser.add_argument("--samples", type=int, default=400,
                         help="samples over one default knee bend in the comparison")
+    parser.add_argument("--data-dir", action="store_true",
+                        help="print the folder of the shipped demo subject's files (trials in "
+                        "CSV and C3D, MVC recordings, subject.toml) and exit")
 
 
 def say(done: int, total: int, message: str) -> None:
@@ -21,6 +24,9 @@ def run(args) -> int:
     """Run ``kneestab demo``; returns the exit status."""
     from kneestab import demo
 
+    if args.data_dir:
+        print(demo.data_dir())
+        return 0
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
     demo.run(args.out, samples=args.samples, progress=say)
     print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "

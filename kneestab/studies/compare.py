@@ -4,18 +4,25 @@ Knee = hinge (HJ) or moving centre of rotation (MCR); flexor = monoarticular or 
 The paper reports that only MCR + biarticular has negative eigenvalues over the whole cycle.
 ``compare`` evaluates all four on one trajectory, says whether that headline holds with the
 parameters in use, and if not which term of S/B breaks it where; it also answers (a) the
-influence of co-activation. ``write_report`` writes JSON, Markdown and figures.
+influence of co-activation. ``trial_cycle`` takes the trajectory from a measured knee bend.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from kneestab._progress import report
 from kneestab._protocol import Reported
 from kneestab.core import Model, cycle_duration, extensor_for_flexor, finite_range, knee_bend, runs
-from kneestab.errors import InputError, ParameterError
+from kneestab.data.processing import (
+    CUTOFF_FORCE,
+    CUTOFF_MARKERS,
+    detect_cycles,
+    knee_bend_kinematics,
+)
+from kneestab.errors import InputError, NoCycleError, ParameterError
 from kneestab.kernels import artefacts
 
 PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
@@ -306,3 +313,48 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
                                                             np.linspace(1.0, 3.0, 9)}, X, V, FG)}
     first = variants[0].result
     return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
+
+
+class TrialCycle(NamedTuple):
+    """One cycle of a measured knee bend, ready for :func:`compare`: t (from 0), X, V, FG
+    (filtered, without the cycle's end point), the body mass, and which cycle and why."""
+    t: np.ndarray
+    X: np.ndarray
+    V: np.ndarray
+    FG: np.ndarray
+    mass: float
+    description: str
+
+
+def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS,
+                cutoff_force: float = CUTOFF_FORCE, g: float = 9.81) -> TrialCycle:
+    """The cycle of ``trial`` to compare: processed as the trial analysis does
+    (:func:`~kneestab.data.processing.knee_bend_kinematics`, cycles between deepest points),
+    then ``cycle`` - a number (1, 2, ...) or "median", the cycle of median duration: a
+    typical bend that the subject really made, where a mean cycle would average bends of
+    different durations into one no bend followed."""
+    kin = knee_bend_kinematics(trial, cutoff_markers, cutoff_force, g=g)
+    cycles = detect_cycles(kin.t, kin.X)
+    if not cycles:
+        raise NoCycleError(f"trial {trial.name!r}: no complete knee-bend cycle found; the "
+                           "comparison needs one")
+    durations = [float(kin.t[b] - kin.t[a]) for a, b in cycles]
+    if cycle == "median":
+        k = int(np.argsort(durations)[(len(cycles) - 1) // 2])
+        why = "the cycle of median duration"
+    else:
+        if isinstance(cycle, bool) or not isinstance(cycle, (int, np.integer)):
+            raise InputError(f"cycle must be a number (1, 2, ...) or 'median', got {cycle!r}")
+        k = int(cycle) - 1
+        if not 0 <= k < len(cycles):
+            raise InputError(f"cycle {cycle}: trial {trial.name!r} has {len(cycles)} cycle(s), "
+                             "numbered from 1")
+        why = "as asked"
+    a, b = cycles[k]
+    source = getattr(trial, "source", None)
+    mass_from = source.details.get("mass", "the trial") if source is not None else "the trial"
+    text = (f"{trial.name}: cycle {k + 1} of {len(cycles)} ({why}), {kin.t[a]:.3g}-"
+            f"{kin.t[b]:.3g} s, {durations[k]:.3g} s long; body mass {kin.mass:g} kg "
+            f"({mass_from})")
+    sl = slice(a, b)            # one cycle without its end point
+    return TrialCycle(kin.t[sl] - kin.t[a], kin.X[sl], kin.V[sl], kin.FG[sl], kin.mass, text)

@@ -154,7 +154,8 @@ def test_compare_passes_its_progress_to_the_study(monkeypatch, capsys):
         raise InputError("stop here")
     monkeypatch.setattr(study, "compare", fake)
     assert cli.main(["compare", "--no-dynamics", "--samples", "7"]) == 2
-    assert seen == {"samples": 7, "dynamics": False, "optimum": True}
+    assert seen == {"samples": 7, "dynamics": False, "optimum": True, "knee": None,
+                    "flexor": None, "params": {}}
     err = capsys.readouterr().err
     assert err == _printed(1, 2, "compare: variant studies") + "kneestab: error: stop here\n"
 

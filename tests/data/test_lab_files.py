@@ -27,7 +27,7 @@ def _two_plate_c3d(path, *, up="z", n=400, rate=100.0, ratio=10, gap=None):
     total vertical force m (g + A) on the analog time base."""
     t = np.arange(n) / rate
     w = 2 * np.pi * 1.2
-    X = 0.78 - 0.08 * np.cos(w * t)
+    X = 0.76 - 0.08 * np.cos(w * t)
     c = ezc3d.c3d()
     P = c["parameters"]
     P["POINT"]["RATE"]["value"] = np.array([rate])
