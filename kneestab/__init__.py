@@ -10,6 +10,7 @@ perturbations), ``data`` (measured trials), ``legpress`` (identification), ``stu
 """
 from __future__ import annotations
 
+from kneestab.config import VERSION as __version__
 from kneestab.core import Model, Result, activation_region, knee_bend, latex, latex_names
 from kneestab.dynamics import (
     FloquetResult,
@@ -34,8 +35,7 @@ __all__ = ["Model", "Result", "latex", "latex_names", "knee_bend", "KNEES", "FLE
            "floquet_multipliers", "FloquetResult", "IntegrationError", "cycle_floquet",
            "NoCycleError", "Perturbation", "perturbation_response", "activation_region",
            "KneestabError", "InputError", "ParameterError", "RangeError", "KernelError",
-           "ArtefactError", "BackendWarning"]
-__version__ = "0.2.0"
+           "ArtefactError", "BackendWarning", "__version__"]
 
 
 def __getattr__(name: str):

@@ -24,6 +24,9 @@ from pathlib import Path
 
 from kneestab.errors import ConfigError
 
+#: the package's version: its one home (pyproject.toml reads it, kneestab.__version__ is it)
+VERSION = "0.2.0"
+
 BACKENDS = ("auto", "compiled", "interpreter")
 
 

@@ -58,8 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparser per entry of SUBCOMMANDS, its options added by its module."""
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    from kneestab import __version__
-    parser.add_argument("--version", action="version", version=f"kneestab {__version__}")
+    from kneestab.config import VERSION
+    parser.add_argument("--version", action="version", version=f"kneestab {VERSION}")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     # the same flag after the subcommand; SUPPRESS keeps one given before it
     common = argparse.ArgumentParser(add_help=False)

@@ -107,11 +107,15 @@ class C3DData:
 
 
 def load_c3d(path) -> C3DData:
-    """Load a C3D file once, after the child-process probe (:func:`_probe_c3d`)."""
+    """Load a C3D file once: its layout checked in pure Python first (a truncated file, or
+    counts on which ezc3d loops or allocates without end, are refused in milliseconds: see
+    :mod:`kneestab.data.c3d_header`), then the child-process probe (:func:`_probe_c3d`)."""
+    from kneestab.data.c3d_header import check_c3d_layout
     ezc3d = import_ezc3d()
     path = Path(path)
     if not path.is_file():
         raise TrialError("no such file" if not path.exists() else "is not a file", file=path)
+    check_c3d_layout(path)
     _probe_c3d(path)
     try:
         c3d = ezc3d.c3d(str(path))
@@ -126,8 +130,14 @@ def load_c3d(path) -> C3DData:
     return C3DData(path, c3d, params, pts, residuals, analogs, first_frame)
 
 
-#: seconds a child process may take to parse a C3D file (see ``_probe_c3d``)
-C3D_PROBE_TIMEOUT = 120.0
+#: seconds a child process may take to parse a C3D file (see ``_probe_c3d``): this, plus
+#: C3D_PROBE_SECONDS_PER_MB per MB of the file. Measured (ezc3d 1.7.2, two shared cores): the
+#: child needs 0.55-0.65 s for the 2.25 MB Vicon.c3d, 0.4 s of it starting Python and importing
+#: ezc3d; ezc3d parses Vicon.c3d in 0.12-0.17 s (0.07 s/MB) and BTS.c3d, with its six force
+#: platforms, in 0.22-0.35 s (0.25 s/MB). The limit (9.5 s for Vicon.c3d) leaves a margin of
+#: over 10 for a loaded machine; the files that made ezc3d loop are refused before it runs.
+C3D_PROBE_TIMEOUT = 5.0
+C3D_PROBE_SECONDS_PER_MB = 2.0
 _PROBE = ("import sys, ezc3d\n"
           "c = ezc3d.c3d(sys.argv[1])\n"
           "try:\n"
@@ -140,18 +150,21 @@ def _probe_c3d(path: Path) -> None:
     """Parse the file once in a child process: ezc3d (1.7) crashes the interpreter with a
     segmentation fault on some corrupt parameter sections, instead of raising. A child killed
     by a signal (or taking too long) becomes a TrialError; a Python exception in the child is
-    left to the reader in this process, which reports it."""
+    left to the reader in this process, which reports it. The time limit grows with the
+    file's size; the corruptions known to make ezc3d loop never reach it (``load_c3d``
+    refuses them first)."""
     import subprocess
     import sys
     if not sys.executable:  # embedded interpreter: no child to ask
         return
+    timeout = C3D_PROBE_TIMEOUT + C3D_PROBE_SECONDS_PER_MB * path.stat().st_size / 1e6
     try:
         child = subprocess.run([sys.executable, "-c", _PROBE, str(path)],
                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL, timeout=C3D_PROBE_TIMEOUT)
+                               stderr=subprocess.DEVNULL, timeout=timeout)
     except subprocess.TimeoutExpired:
         raise TrialError(f"is not a readable C3D file (ezc3d did not finish parsing it in "
-                         f"{C3D_PROBE_TIMEOUT:g} s)", file=path) from None
+                         f"{timeout:.3g} s); the file is corrupt", file=path) from None
     if child.returncode < 0:
         raise TrialError(f"is not a readable C3D file (ezc3d crashed parsing it: signal "
                          f"{-child.returncode}); the file is corrupt", file=path)
