@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kneestab._validate import finite
 from kneestab.data.trials import ANKLE_LABELS, FORCE_UNITS, HIP_LABELS, LENGTH_UNITS, import_ezc3d
 from kneestab.errors import InputError, TrialError
 
@@ -104,6 +105,8 @@ class C3DData:
     residuals: np.ndarray
     analogs: np.ndarray
     first_frame: int
+    #: frames (i0, i1) of the file kept by :func:`crop`; None: all
+    cut: tuple[int, int] | None = None
 
 
 def load_c3d(path) -> C3DData:
@@ -278,7 +281,10 @@ def c3d_platform(data: C3DData, an: _Analogs, platform, what: str) -> np.ndarray
                          f"({type(exc).__name__}: {exc})", file=path) from None
     f_scale = unit_factor(path, plate["unit_force"], FORCE_UNITS, "force platform",
                           f"platform {platform}", "n")
-    return np.asarray(plate["force"], dtype=float) * f_scale
+    force = np.asarray(plate["force"], dtype=float) * f_scale
+    if data.cut:  # ezc3d computes the plates over the whole file
+        force = force[:, data.cut[0] * an.ratio:data.cut[1] * an.ratio]
+    return force
 
 
 def c3d_analog_force(data: C3DData, an: _Analogs, force) -> tuple[np.ndarray, str]:
@@ -309,3 +315,44 @@ def time_base(rate, data: C3DData, pt: _Points, an: _Analogs, X_frames, channels
     else:
         raise InputError(f"rate must be 'analog' or 'points', got {rate!r}")
     return t, X, out
+
+
+def crop(data: C3DData, start: float | None, end: float | None) -> C3DData:
+    """The frames of ``data`` whose time (first_frame + i) / POINT:RATE lies in [start, end]
+    (s; None: the recording's first or last frame), the analog samples of those frames with
+    them; the first frame number moves with the cut."""
+    if start is None and end is None:
+        return data
+    n_frames = data.pts.shape[2] if data.pts.ndim == 3 else 0
+    rate = float(np.ravel(param_value(data.params, "POINT", "RATE", [0.0]))[0])
+    if n_frames < 2 or not rate > 0:
+        return data  # the readers report the missing markers or rate
+    t = (data.first_frame + np.arange(n_frames)) / rate
+    lo = t[0] if start is None else finite("start (s)", start)
+    hi = t[-1] if end is None else finite("end (s)", end)
+    if not lo < hi:
+        raise InputError(f"start ({lo:g} s) must come before end ({hi:g} s)")
+    keep = np.flatnonzero((t >= lo - 1e-9) & (t <= hi + 1e-9))
+    if keep.size < 2:
+        raise TrialError(f"start={lo:g} s, end={hi:g} s keep {keep.size} frame(s); the "
+                         f"recording spans {t[0]:g}-{t[-1]:g} s", file=data.path)
+    i0, i1 = int(keep[0]), int(keep[-1]) + 1
+    analogs = data.analogs
+    if analogs.ndim == 3 and analogs.shape[2]:
+        ratio = analogs.shape[2] // n_frames
+        analogs = analogs[:, :, i0 * ratio:i1 * ratio]
+    residuals = data.residuals[:, :, i0:i1] if data.residuals.ndim == 3 else data.residuals
+    base = data.cut[0] if data.cut else 0
+    return C3DData(data.path, data.c3d, data.params, data.pts[:, :, i0:i1], residuals, analogs,
+                   data.first_frame + i0, (base + i0, base + i1))
+
+
+def plates_used(params) -> int:
+    """Force platforms in the file (FORCE_PLATFORM:USED; 0 if absent)."""
+    return _plates_used(params)
+
+
+def c3d_plates_sum(data: C3DData, an: _Analogs, plates, what: str) -> np.ndarray:
+    """Force (N, lab frame, 3 x analog samples) summed over the force platforms ``plates``
+    (1-based): the whole ground reaction force when each foot stands on its own plate."""
+    return sum(c3d_platform(data, an, p, what) for p in plates)
