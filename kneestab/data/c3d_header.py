@@ -40,12 +40,10 @@ Group.cpp, Parameter.cpp, Data.cpp and ezc3d.cpp read it so):
   also give TRIAL:ACTUAL_START_FIELD..ACTUAL_END_FIELD (two words each, Vicon) or
   POINT:LONG_FRAMES (a float, Qualisys).
 
-A file shorter than its data section is truncated. One exception keeps ezc3d's own test file
-Optotrak.c3d readable: it ends exactly after its 29th of 1149 frames, at byte 28640, and ezc3d
-reads those 29 frames (a capture stopped early?). A short file that ends between two frames is
-read as what it holds unless its size is a multiple of 64 bytes; a cut inside a frame, or at
-a round size (where copies stop, or half or a quarter of a file padded to 512-byte blocks),
-is refused.
+A file shorter than its data section is truncated, wherever it ends: inside a frame or between
+two (ezc3d's own test file Optotrak.c3d holds 29 of the 1149 frames its header and POINT:FRAMES
+claim, and is refused with that count - which part of the capture is missing the file cannot
+say, so reading what is there would be a guess).
 """
 from __future__ import annotations
 
@@ -67,10 +65,6 @@ _TRUNCATED = "the file is truncated (an interrupted copy or export?)"
 _CORRUPT = "the file is corrupt; export it again from the capture software"
 #: a count above this, read from a size_t cast of a corrupt value, stands for "no limit"
 _HUGE = 2**63
-#: a short file that ends between two frames is read as what it holds unless its size is a
-#: multiple of this: where copies stop (their buffers) and halves or quarters of a file padded
-#: to whole blocks end
-_ROUND = 64
 
 
 class _End(Exception):
@@ -354,8 +348,7 @@ def _long_counts(rd, params) -> list:
 
 def _check_size(path: Path, lay: C3DLayout, size: int) -> None:
     """Refuse a frame larger than the file, more empty analog samples than ezc3d can build,
-    a frame count no file can hold and a data section the file does not hold (but see the
-    module's note on a cut between frames)."""
+    a frame count no file can hold and a data section the file does not hold."""
     frame = lay.frame_bytes
     if lay.points == 0 and lay.analog_channels == 0:  # ezc3d reads no frame
         return
@@ -382,8 +375,6 @@ def _check_size(path: Path, lay: C3DLayout, size: int) -> None:
                     "the frame count is corrupt")
     if size >= need:
         return
-    if held and held % frame == 0 and size % _ROUND:
-        return  # a cut between two frames, not at a round size (Optotrak.c3d)
     where = "" if held else (f"; its data would start at byte {lay.data_start + 1}, past "
                              "the end of the file")
     raise TrialError(f"has {held // frame} of {lay.n_frames} frames ({lay.claim}{where}); "

@@ -202,7 +202,7 @@ needs_lab_files = pytest.mark.skipif(not LAB_FILES.is_dir(),
     ("Vicon.c3d", ("--hip", "ASISr", "--ankle", "STYLu", "--mass", 70),
      "has no force platform and no analog channel"),
     ("Optotrak.c3d", ("--hip", "Marker_1", "--ankle", "Marker_2", "--mass", 70),
-     "has no force platform and no analog channel"),
+     "has 29 of 1149 frames"),
 ])
 def test_real_files_from_the_command_line(tmp_path, capsys, name, argv, message):
     status, _, stderr = _run(capsys, "analyze", LAB_FILES / name, *argv, "--out", tmp_path)

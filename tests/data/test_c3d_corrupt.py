@@ -113,9 +113,9 @@ def test_own_file_cut_in_data(own, tmp_path, where):
     assert ("past the end of the file" in str(err)) == (cut == start)
 
 
-def test_a_cut_between_frames_off_a_round_size_is_read_as_what_it_holds(tmp_path):
-    """As ezc3d's test file Optotrak.c3d (29 of 1149 frames, 28640 bytes): the file ends on a
-    whole frame and its size is not a multiple of 64 bytes."""
+def test_a_cut_between_frames_is_refused_too(tmp_path):
+    """A file that ends on a whole frame is as truncated as one cut inside a frame (ezc3d's
+    test file Optotrak.c3d is one: 29 of 1149 frames)."""
     t = np.arange(500) / 1000.0
     press = LegPressTrial("press", t, 0.62 + 0.1 * t, 1500 + 0 * t, 85.0, math.radians(30.0),
                           "concentric", {})
@@ -123,8 +123,7 @@ def test_a_cut_between_frames_off_a_round_size_is_read_as_what_it_holds(tmp_path
                               force="force").read_bytes()
     frame = 2 * 4 * 4 + 1 * 10 * 4                  # 2 markers, 1 channel x 10 samples
     cut = _data_start(raw) + 21 * frame
-    assert cut % 64
-    assert load_c3d(_write(tmp_path, raw[:cut])).pts.shape[2] == 21
+    _refused(_write(tmp_path, raw[:cut]), rf"has 21 of 50 frames .*{TRUNCATED}")
     _refused(_write(tmp_path, raw[:cut - 1], "short.c3d"), rf"has 20 of 50 frames .*{TRUNCATED}")
 
 
@@ -150,14 +149,13 @@ def test_processor_types_byte_order_and_floats():
 @pytest.mark.parametrize("name", REAL_FILES)
 def test_every_real_file_loads(name):
     path = REAL / name
+    if name == "Optotrak.c3d":  # itself short: 29 whole frames of the 1149 its header says
+        _refused(path, rf"has 29 of 1149 frames .*{TRUNCATED}")
+        return
     layout = check_c3d_layout(path)
     data = load_c3d(path)
     n = data.pts.shape[2]
-    assert n > 1 and data.pts.shape[1] == layout.points
-    if name == "Optotrak.c3d":  # itself short: 29 whole frames of the 1149 its header says
-        assert (n, layout.n_frames) == (29, 1149)
-    else:
-        assert n == layout.n_frames
+    assert n > 1 and data.pts.shape[1] == layout.points and n == layout.n_frames
 
 
 @needs_real

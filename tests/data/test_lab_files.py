@@ -170,7 +170,7 @@ REAL = [
     ("Vicon.c3d", dict(hip="ASISr", ankle="STYLu", mass=MASS, force="Voltage.1"),
      r"label 'Voltage.1': force unit 'V' is not supported"),
     ("Optotrak.c3d", dict(hip="Marker_1", ankle="Marker_2", mass=MASS),
-     r"has no force platform and no analog channel .* analog labels: \(none\)"),
+     r"has 29 of 1149 frames \(.*\); the file is truncated"),
 ]
 
 
