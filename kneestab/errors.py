@@ -98,3 +98,8 @@ class LegPressFitWarning(UserWarning):
 class TrialWarning(UserWarning):
     """A trial was read or analysed with a repair the user should know of: marker gaps filled
     by spline, EMG channels that name no knee muscle left out."""
+
+
+class ParameterFileWarning(UserWarning):
+    """A parameter file's values are not all estimates: the fit that wrote it did not
+    converge, or held some parameters at their start values."""

@@ -18,8 +18,7 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     """Run ``kneestab fit``; returns the exit status."""
     from kneestab import legpress
-    from kneestab.data import LegPressTrial, read_params, read_trial
-    from kneestab.errors import InputError
+    from kneestab.data import read_params, read_trial
     from kneestab.report.legpress import write_report
 
     params = read_params(args.params)[0] if args.params else {}
@@ -28,13 +27,8 @@ def run(args) -> int:
     start = {k: v for k, v in params.items() if k in fitted}
     fixed = {k: v for k, v in params.items() if k in names and k not in fitted
              and k not in ("load_mass", "inclination", "initial_activation")}
-    trials = []
-    for path in args.trials:
-        trial = read_trial(path)
-        if not isinstance(trial, LegPressTrial):
-            raise InputError(f"{path} is not a leg-press trial (columns time, leg_extension, "
-                             "force; metadata load_mass, inclination_deg, kind)")
-        trials.append(trial)
+    # a knee-bend file is refused by its kind, before it is read, naming the file
+    trials = [read_trial(path, expect="leg_press") for path in args.trials]
     print(f"fitting {', '.join(fitted)} to {len(trials)} trial(s) ...", file=sys.stderr,
           flush=True)
     fit = legpress.fit_legpress(trials, start=start, fixed=fixed,

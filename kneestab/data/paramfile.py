@@ -16,6 +16,8 @@ Either a flat mapping of parameter names to numbers, or (what ``write_params`` w
 
     [provenance]            # optional, free-form: what made the file (e.g. a fit)
     source = "kneestab fit"
+    converged = true        # false: read_params warns (ParameterFileWarning)
+    held = []               # parameters the fit did not estimate: read_params warns
 
 Names are checked against the parameters of the model variants and of the leg-press model;
 values are range-checked by ``Model``. Knee-bend analyses ignore leg-press-only names.
@@ -25,11 +27,12 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+import warnings
 from pathlib import Path
 
 from kneestab._files import atomic_write_bytes, atomic_write_text, jsonable
 from kneestab._validate import suggestion
-from kneestab.errors import ParameterError
+from kneestab.errors import ParameterError, ParameterFileWarning
 
 SECTIONS = ("model", "parameters", "legpress", "provenance")
 
@@ -57,15 +60,18 @@ def _load(path: Path) -> dict:
 def read_params(path, known=None) -> tuple[dict[str, float], dict]:
     """``(parameters, model)`` from a parameter file: the name -> value mapping and the
     optional ``[model]`` table (knee, flexor). ``known``: the accepted names (default: every
-    parameter of any variant)."""
+    parameter of any variant). A ``ParameterFileWarning`` says when [provenance] records a
+    fit that did not converge or held parameters at their start values."""
     path = Path(path)
     data = _load(path)
     structured = any(key in data for key in SECTIONS)
     values = data.get("parameters", {}) if structured else data
     model = data.get("model", {}) if structured else {}
     extra = data.get("legpress", {}) if structured else {}
-    if not isinstance(extra, dict):
-        raise ParameterError(f"parameter file {path}: [legpress] must be a table")
+    provenance = data.get("provenance", {}) if structured else {}
+    for section, table in (("legpress", extra), ("provenance", provenance)):
+        if not isinstance(table, dict):
+            raise ParameterError(f"parameter file {path}: [{section}] must be a table")
     values = {**values, **extra} if isinstance(values, dict) else values
     if structured and (extra := [k for k in data if k not in SECTIONS]):
         raise ParameterError(f"parameter file {path}: unknown section(s) {', '.join(extra)}; "
@@ -87,12 +93,24 @@ def read_params(path, known=None) -> tuple[dict[str, float], dict]:
         if key not in ("knee", "flexor"):
             raise ParameterError(f"parameter file {path}: [model] accepts knee and flexor, "
                                  f"not {key!r}")
+    made_by = provenance.get("source", "a fit")
+    if provenance.get("converged") is False:
+        warnings.warn(f"parameter file {path} comes from a fit that did not converge "
+                      f"({made_by}): its values are not a solution; refit (e.g. with more "
+                      "iterations) before using them", ParameterFileWarning, stacklevel=2)
+    held = provenance.get("held")
+    if isinstance(held, list) and held:
+        warnings.warn(f"parameter file {path}: {', '.join(map(str, held))} were not estimated "
+                      f"by the fit ({made_by}; its trials carry no information on them) but "
+                      "held at their start values", ParameterFileWarning, stacklevel=2)
     return out, dict(model)
 
 
 def write_params(path, params: dict, *, knee: str | None = None, flexor: str | None = None,
-                 legpress: dict | None = None, provenance: dict | None = None) -> Path:
-    """Write a parameter file atomically (.toml or .json by the suffix)."""
+                 legpress: dict | None = None, provenance: dict | None = None,
+                 comment: str | None = None) -> Path:
+    """Write a parameter file atomically (.toml or .json by the suffix); ``comment`` lines
+    head a TOML file (JSON has no comments: say it in ``provenance`` too)."""
     path = Path(path)
     data = {}
     if knee or flexor:
@@ -107,7 +125,9 @@ def write_params(path, params: dict, *, knee: str | None = None, flexor: str | N
     if path.suffix.lower() != ".toml":
         raise ParameterError(f"parameter file {path}: use a .toml or .json file")
     import tomli_w
-    return atomic_write_bytes(path, b"# kneestab parameters\n" + tomli_w.dumps(data).encode())
+    lines = ["kneestab parameters", *(comment or "").splitlines()]
+    head = "".join(f"# {line}\n" for line in lines)
+    return atomic_write_bytes(path, (head + tomli_w.dumps(data)).encode())
 
 
 def all_parameter_names() -> set[str]:

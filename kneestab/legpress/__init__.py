@@ -20,6 +20,12 @@ CasADi), with approximate confidence intervals, identifiability diagnostics and 
 quality (its figure and report: ``kneestab.report.legpress``). ``simulate_legpress`` makes
 synthetic trials of the same model.
 
+A concentric trial's ``load_mass`` is checked against the load its force and leg extension
+imply (``implied_load``: the sledge's motion from rest integrated twice, no derivative of X);
+beyond a factor ``LOAD_TOLERANCE`` the fit refuses it, with the hint for a load given in N.
+Without concentric trials vmax_e and pmax_e are held at their start values
+(``LegPressFit.held``), and the report's parameters.toml says so.
+
 Why SciPy's least_squares and not an NLP: the problem is a small (4 unknowns) nonlinear
 least-squares problem by single shooting; least_squares is a Gauss-Newton trust-region
 method that needs only residuals and their Jacobian (which CVODES gives exactly by forward
@@ -46,7 +52,13 @@ Modules: ``model`` (the generated kernels, the parameters and their checks), ``s
 covariance, intervals, flags) and ``result`` (``LegPressFit``, ``TrialFit``).
 """
 
-from kneestab.legpress.fit import ISOMETRIC_X_TOLERANCE, MAX_TRIALS, fit_legpress
+from kneestab.legpress.fit import (
+    ISOMETRIC_X_TOLERANCE,
+    LOAD_TOLERANCE,
+    MAX_TRIALS,
+    fit_legpress,
+    implied_load,
+)
 from kneestab.legpress.identifiability import (
     COLLINEAR_CORRELATION,
     COLLINEAR_VIF,
@@ -65,8 +77,8 @@ from kneestab.legpress.model import (
 from kneestab.legpress.result import LegPressFit, TrialFit
 from kneestab.legpress.simulate import DEFAULT_END_FRACTION, MAX_SAMPLES, simulate_legpress
 
-__all__ = ["simulate_legpress", "fit_legpress", "LegPressFit", "TrialFit", "parameter_info",
-           "fitted_names", "valid_range", "geometric_function", "holding_activation",
-           "TRIAL_PARAMETERS", "MAX_TRIALS", "MIN_SAMPLES", "MAX_SAMPLES",
-           "ISOMETRIC_X_TOLERANCE", "DEFAULT_END_FRACTION", "CONFIDENCE", "COLLINEAR_VIF",
-           "WIDE_INTERVAL", "COLLINEAR_CORRELATION"]
+__all__ = ["simulate_legpress", "fit_legpress", "implied_load", "LegPressFit", "TrialFit",
+           "parameter_info", "fitted_names", "valid_range", "geometric_function",
+           "holding_activation", "TRIAL_PARAMETERS", "MAX_TRIALS", "MIN_SAMPLES", "MAX_SAMPLES",
+           "ISOMETRIC_X_TOLERANCE", "LOAD_TOLERANCE", "DEFAULT_END_FRACTION", "CONFIDENCE",
+           "COLLINEAR_VIF", "WIDE_INTERVAL", "COLLINEAR_CORRELATION"]

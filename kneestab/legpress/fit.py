@@ -35,6 +35,7 @@ from kneestab.legpress.model import (
     fitted_names,
     function,
     metadata,
+    newton_hint,
     noise_pair,
     parameter_names,
     parameter_vector,
@@ -49,9 +50,37 @@ from kneestab.legpress.result import LegPressFit, TrialFit
 MAX_TRIALS = 8
 #: an isometric trial's X may vary by at most this much (m): it is held at its mean
 ISOMETRIC_X_TOLERANCE = 0.01
+#: a concentric trial's load_mass may differ from the load its force and leg extension imply
+#: by at most this factor: far beyond the error of the massless-leg model, far below 9.81
+#: (a load in N given as kg)
+LOAD_TOLERANCE = 3.0
 
 
-def _check_trials(trials, lo: float, hi: float) -> list[LegPressTrial]:
+def implied_load(trial: LegPressTrial, g: float) -> float:
+    """The load (kg) a concentric trial's force and leg extension imply: the sledge's motion
+    from rest at t[0], ``m dV/dt = F - m g sin(incl)``, integrated twice to the end T,
+    ``m (X(T) - X(0) + g sin(incl) T^2 / 2) = integral of (T - t) F dt``; no derivative of
+    the measured X is needed."""
+    t = np.asarray(trial.t, float) - float(trial.t[0])
+    X, F = np.asarray(trial.X, float), np.asarray(trial.F, float)
+    w = (t[-1] - t) * F
+    moment = float(np.sum(np.diff(t) * (w[1:] + w[:-1]) / 2))
+    return moment / (X[-1] - X[0] + g * math.sin(trial.inclination) * t[-1] ** 2 / 2)
+
+
+def _check_load(trial: LegPressTrial, label: str, g: float) -> None:
+    implied = implied_load(trial, g)
+    ratio = trial.load_mass / implied if implied > 0 else math.inf
+    if 1 / LOAD_TOLERANCE <= ratio <= LOAD_TOLERANCE:
+        return
+    hint = (newton_hint(trial.load_mass, g) if abs(math.log(ratio / g)) < math.log(2) else
+            "check load_mass (kg), the force (N) and inclination_deg")
+    raise InputError(f"{label}: load_mass = {trial.load_mass:g} kg does not fit its force "
+                     f"and leg extension, which imply {implied:.3g} kg (the sledge moving "
+                     f"from rest at t[0]); {hint}")
+
+
+def _check_trials(trials, lo: float, hi: float, g: float) -> list[LegPressTrial]:
     if isinstance(trials, LegPressTrial):
         trials = [trials]
     try:
@@ -66,7 +95,8 @@ def _check_trials(trials, lo: float, hi: float) -> list[LegPressTrial]:
     for i, tr in enumerate(trials):
         if not isinstance(tr, LegPressTrial):
             raise InputError(f"trials[{i}] is a {type(tr).__name__}, not a LegPressTrial")
-        label = f"trial {i} ({tr.name!r})"
+        where = f", {tr.source.path}" if tr.source is not None else ""
+        label = f"trial {i} ({tr.name!r}{where})"
         if tr.kind not in KINDS:
             raise InputError(f"{label}: kind must be one of {', '.join(KINDS)}, got {tr.kind!r}")
         arrays = {}
@@ -98,6 +128,8 @@ def _check_trials(trials, lo: float, hi: float) -> list[LegPressTrial]:
         if tr.kind == "concentric" and not X[-1] > X[0]:
             raise InputError(f"{label} is concentric but X does not increase "
                              f"({X[0]:.4g} -> {X[-1]:.4g} m)")
+        if tr.kind == "concentric":
+            _check_load(tr, label, g)
         out.append(tr)
     return out
 
@@ -267,9 +299,11 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
     Returns a ``LegPressFit``; ``converged`` False (and a ``LegPressFitWarning``) when the
     optimiser stopped without meeting its tolerances; non-identifiable parameters are flagged
     (also with a warning). Without concentric trials vmax_e and pmax_e have no influence:
-    they are held at their start values and flagged. Bad trials raise
-    ``InputError``/``RangeError``, impossible parameters ``ParameterError``, a start that
-    cannot be simulated ``IntegrationError``.
+    they are held at their start values and flagged (``LegPressFit.held``). Bad trials raise
+    ``InputError``/``RangeError`` (a concentric trial's load_mass more than
+    ``LOAD_TOLERANCE`` off the load its force and leg extension imply, e.g. a load in N, among
+    them), impossible parameters ``ParameterError``, a start that cannot be simulated
+    ``IntegrationError``.
     """
     from scipy.optimize import least_squares
     from scipy.stats import t as student_t
@@ -295,7 +329,7 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
     if sd_given is not None and not all(x > 0 for x in sd_given):
         raise InputError("noise sds must be > 0 to be used as weights")
     lo, hi = range_of(values)
-    trials = _check_trials(trials, lo, hi)
+    trials = _check_trials(trials, lo, hi, values["g"])
     # Start values outside the model's domain are moved into it (and said so): a Hill curve
     # needs pmax < fiso vmax / 4, a concentric trial needs fiso to hold its load (A0 < 1).
     notes: list[str] = []
@@ -426,7 +460,7 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
         fixed=MappingProxyType({k: v for k, v in values.items()
                                 if k not in names and k not in TRIAL_PARAMETERS}),
         trials=tuple(trial_fits), n_residuals=n_res, seconds=_time.perf_counter() - clock,
-        confidence=confidence)
+        confidence=confidence, held=tuple(n for n, f in zip(names, free) if not f))
     if not converged:
         warnings.warn(f"leg-press fit did not converge: {message}", LegPressFitWarning,
                       stacklevel=2)

@@ -164,6 +164,11 @@ def trial_arguments(load_mass, inclination, kind):
     return load_mass, inclination
 
 
+def newton_hint(load_mass: float, g: float) -> str:
+    """The hint for a load given in N where kg are asked for."""
+    return f"is load_mass in N? give kg ({load_mass:g} N = {load_mass / g:.3g} kg)"
+
+
 def noise_pair(noise) -> tuple[float, float] | None:
     """``noise`` as a checked pair (sd_F N, sd_X m), or None."""
     if noise is None:

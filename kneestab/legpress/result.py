@@ -62,8 +62,10 @@ class LegPressFit(Reported):
     nearly collinear; independent of the noise). ``identifiable[name]`` is False when that
     parameter's variance inflation exceeds ``COLLINEAR_VIF`` (the trials cannot separate it
     from the others), its interval is wider than ``WIDE_INTERVAL`` of the estimate, or the
-    trials carry no information on it; ``notes`` says why. ``converged`` False (with
-    ``message``) means the numbers are not a solution.
+    trials carry no information on it; ``notes`` says why. ``held``: the parameters the
+    trials carry no information on at all (vmax_e, pmax_e without a concentric trial), kept
+    at their ``start`` values, not estimated. ``converged`` False (with ``message``) means
+    the numbers are not a solution.
     """
     params: Mapping[str, float]
     stderr: Mapping[str, float]
@@ -91,6 +93,7 @@ class LegPressFit(Reported):
     n_residuals: int
     seconds: float
     confidence: float = CONFIDENCE
+    held: tuple = ()
 
     @property
     def names(self) -> list[str]:
@@ -105,10 +108,10 @@ class LegPressFit(Reported):
 
     def summary(self) -> dict:
         """Converged, the estimates with their standard errors, the parameters that are not
-        identifiable."""
+        identifiable and those held at their start values."""
         return {"converged": self.converged, "trials": len(self.trials),
                 "estimates": dict(self.params), "stderr": dict(self.stderr),
-                "not_identifiable": self.not_identifiable}
+                "not_identifiable": self.not_identifiable, "held": list(self.held)}
 
     def table(self) -> str:
         """The fit as a fixed-width text table (estimates, intervals, VIF, trial quality)."""
@@ -125,7 +128,8 @@ class LegPressFit(Reported):
                  f"{int(round(self.confidence * 100))} % interval"]
         for n, v in self.params.items():
             lo, hi = self.ci[n]
-            flag = "" if self.identifiable[n] else "   NOT IDENTIFIABLE"
+            flag = ("   HELD at its start value, not estimated" if n in self.held else
+                    "" if self.identifiable[n] else "   NOT IDENTIFIABLE")
             lines.append(f"  {n:16s} {v:12.5g} {self.stderr[n]:10.3g} "
                          f"{self.variance_inflation[n]:8.3g}  [{lo:.5g}, {hi:.5g}] "
                          f"{units[n]}{flag}")
@@ -154,6 +158,7 @@ class LegPressFit(Reported):
             "collinear_pairs": [list(p) for p in self.collinear_pairs],
             "weakest_direction": dict(self.weakest_direction),
             "variance_inflation": dict(self.variance_inflation), "notes": list(self.notes),
+            "held": list(self.held),
             "converged": self.converged, "message": self.message, "status": self.status,
             "evaluations": self.evaluations, "cost": self.cost,
             "residual_sd": self.residual_sd, "noise": list(self.noise),

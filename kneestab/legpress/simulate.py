@@ -23,6 +23,7 @@ from kneestab.legpress.model import (
     check_range,
     fitted_names,
     function,
+    newton_hint,
     noise_pair,
     parameter_names,
     parameter_vector,
@@ -41,11 +42,19 @@ DEFAULT_END_FRACTION = 0.97
 
 @functools.lru_cache(maxsize=16)
 def _chunk_integrator(dt: float, steps: int):
-    """CVODES over ``steps`` samples dt apart from any start time: p = (t_start, params)."""
+    """CVODES over ``steps`` samples dt apart from any start time: p = (t_start, X_cap,
+    params), the kernels evaluated at min(X, X_cap).
+
+    Why the cap: CVODES steps on past the end stop X_end within a chunk, towards the straight
+    leg where G grows without bound, and fails there (CV_TOO_MUCH_WORK) before the chunk ends;
+    with X_cap between X_end and the straight leg the samples before the end stop are exact
+    and those past it (dropped) stay finite. Not CasADi's event support (root function
+    X_end - X with a transition): in CasADi 3.8.2 its event location interpolates before
+    CVODES's last step and fails (CV_ILL_INPUT) for some pushes of plausible subjects."""
     import casadi as ca
     n = len(parameter_names())
-    x, s, par = ca.MX.sym("x", 2), ca.MX.sym("s"), ca.MX.sym("p", 1 + n)
-    ode = function("dynamics")(x, par[0] + s, par[1:])
+    x, s, par = ca.MX.sym("x", 2), ca.MX.sym("s"), ca.MX.sym("p", 2 + n)
+    ode = function("dynamics")(ca.vertcat(ca.fmin(x[0], par[1]), x[1]), par[0] + s, par[2:])
     grid = dt * np.arange(1, steps + 1)
     return cvodes.integrator("kneestab_legpress_chunk", {"x": x, "t": s, "p": par, "ode": ode},
                              0.0, grid, max_num_steps=100000, expand=True)
@@ -110,18 +119,21 @@ def simulate_legpress(params: Mapping | None, load_mass: float, inclination: flo
     else:
         A0 = float(sample(X0, 0.0, 0.0, base)["holding_activation"][0])
         if not A0 < 1:
+            # A0 is proportional to the load: a load in N is liftable if A0 / g < 1
+            hint = f"; {newton_hint(load_mass, values['g'])}" if A0 < values["g"] else ""
             raise ParameterError(f"the load is too heavy to lift: holding {load_mass:g} kg at "
                                  f"X0 = {X0:g} m needs activation A0 = {A0:.3g} >= 1 "
-                                 f"(fiso_e = {values['fiso_e']:g} N)")
+                                 f"(fiso_e = {values['fiso_e']:g} N){hint}")
         vec = parameter_vector(values, load_mass=load_mass, inclination=inclination,
                                initial_activation=A0)
         steps = max(1, min(n - 1, int(round(0.02 * rate))))  # chunks of ~20 ms
         integ = _chunk_integrator(1.0 / rate, steps)
+        X_cap = X_end + 0.5 * (hi - X_end)
         states = [np.array([X0, 0.0])]
         k, reached, ended = 0, False, None
         while k < n - 1:
             try:
-                xf = np.asarray(integ(x0=states[-1], p=np.r_[t[k], vec])["xf"])
+                xf = np.asarray(integ(x0=states[-1], p=np.r_[t[k], X_cap, vec])["xf"])
             except RuntimeError as exc:
                 raise IntegrationError(f"CVODES failed after t = {t[k]:.4g} s: "
                                        f"{str(exc).splitlines()[-1]}") from None

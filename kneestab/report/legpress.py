@@ -2,6 +2,7 @@
 analyze --params``, fit.json, fit.md and fit.png (measured against simulated courses)."""
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -41,21 +42,34 @@ def legpress_figure(fit, title: str | None = None):
 def write_report(fit, out, subject: Mapping | None = None,
                  source: str = "kneestab fit") -> dict:
     """parameters.toml (``subject``'s values with the estimates of fiso_e, vmax_e, pmax_e in
-    [parameters], activation_rate in [legpress]; readable by ``kneestab analyze --params``),
-    fit.json, fit.md and fit.png into ``out`` (atomic writes); returns their paths."""
+    [parameters], activation_rate in [legpress]; readable by ``kneestab analyze --params``,
+    which warns if the fit did not converge or held parameters: [provenance] ``converged``
+    and ``held``), fit.json, fit.md and fit.png into ``out`` (atomic writes); returns their
+    paths. A fit that failed (no finite estimates) writes no parameters.toml."""
     out = Path(out)
-    muscle = {k: v for k, v in fit.params.items() if k != "activation_rate"}
-    paths = {"parameters": write_params(
-        out / "parameters.toml", {**dict(subject or {}), **muscle},
-        legpress={"activation_rate": fit.params["activation_rate"]},
-        provenance={"source": source, "trials": [t.name for t in fit.trials],
-                    "converged": fit.converged, "confidence": fit.confidence,
-                    **{f"ci_{k}": list(v) for k, v in fit.ci.items()},
-                    "not_identifiable": fit.not_identifiable})}
+    paths = {}
+    estimated = all(math.isfinite(v) for v in fit.params.values())
+    if estimated:
+        muscle = {k: v for k, v in fit.params.items() if k != "activation_rate"}
+        comment = ([] if fit.converged else
+                   ["the fit did NOT converge: these values are not a solution"])
+        if fit.held:
+            comment.append(f"{', '.join(fit.held)}: not estimated (the trials carry no "
+                           "information on them), held at their start values")
+        # intervals only where they are finite (TOML has no null)
+        ci = {f"ci_{k}": list(v) for k, v in fit.ci.items() if all(map(math.isfinite, v))}
+        paths["parameters"] = write_params(
+            out / "parameters.toml", {**dict(subject or {}), **muscle},
+            legpress={"activation_rate": fit.params["activation_rate"]},
+            provenance={"source": source, "trials": [t.name for t in fit.trials],
+                        "converged": fit.converged, "confidence": fit.confidence, **ci,
+                        "not_identifiable": fit.not_identifiable, "held": list(fit.held)},
+            comment="\n".join(comment) or None)
+    where = ("The estimates are in parameters.toml, readable by `kneestab analyze --params`."
+             if estimated else "The fit failed: no parameters.toml is written.")
     text = "\n".join(
         ["# kneestab fit: leg-press identification", "", "```", fit.table(), "```", "",
-         "Figure: fit.png (measured vs simulated force and position per trial). The "
-         "estimates are in parameters.toml, readable by `kneestab analyze --params`.", ""])
+         f"Figure: fit.png (measured vs simulated force and position per trial). {where}", ""])
     bundle = write_bundle(out, "fit", fit.to_dict(), text, {"fit": legpress_figure(fit)})
     return {**paths, "json": bundle["json"], "markdown": bundle["markdown"],
             "figure": bundle["fit"]}

@@ -6,6 +6,7 @@ import pytest
 import kneestab
 from kneestab import ParameterError
 from kneestab.data.paramfile import read_params, write_params
+from kneestab.errors import ParameterFileWarning
 
 
 @pytest.mark.parametrize("suffix", [".toml", ".json"])
@@ -54,3 +55,32 @@ def test_bad_json_missing_file_and_suffix(tmp_path):
     (tmp_path / "list.json").write_text("[1, 2]")
     with pytest.raises(ParameterError, match="mapping"):
         read_params(tmp_path / "list.json")
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+def test_a_fit_that_did_not_converge_warns_naming_the_file(tmp_path, suffix):
+    """Issue 12: analyze --params must say when the file comes from an unconverged fit."""
+    path = write_params(tmp_path / f"p{suffix}", {"fiso_e": 17000.0},
+                        provenance={"source": "kneestab fit", "converged": False, "held": []})
+    with pytest.warns(ParameterFileWarning, match=f"{path}.*did not converge"):
+        assert read_params(path)[0] == {"fiso_e": 17000.0}
+
+
+def test_held_parameters_warn_and_converged_fits_do_not(tmp_path):
+    held = write_params(tmp_path / "held.toml", {"fiso_e": 17000.0, "vmax_e": 0.8},
+                        provenance={"converged": True, "held": ["vmax_e", "pmax_e"]},
+                        comment="vmax_e, pmax_e: not estimated")
+    assert held.read_text().startswith("# kneestab parameters\n# vmax_e, pmax_e: not estimated\n")
+    with pytest.warns(ParameterFileWarning, match="vmax_e, pmax_e were not estimated"):
+        read_params(held)
+    # filterwarnings=error: a converged fit with nothing held reads without a warning
+    fine = write_params(tmp_path / "fine.toml", {"fiso_e": 17000.0},
+                        provenance={"converged": True, "held": []})
+    assert read_params(fine)[0] == {"fiso_e": 17000.0}
+
+
+def test_provenance_must_be_a_table(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text('{"parameters": {"m": 70}, "provenance": 3}')
+    with pytest.raises(ParameterError, match=r"\[provenance\] must be a table"):
+        read_params(path)

@@ -1,6 +1,8 @@
 """Leg-press identification (issue 5 §1): the derived model, its simulator and the fit."""
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import json
 import math
 import warnings
@@ -138,6 +140,32 @@ def test_concentric_push_ends_at_the_stop_or_when_the_force_vanishes(trials):
     assert 3.0 < resid.std() < 7.0
 
 
+
+def test_the_push_ends_at_the_stop_for_a_fast_subject():
+    """Issue 12: fiso_e 14 kN, vmax_e 1 m/s, pmax_e 2 kW, 10/s failed inside CVODES (it
+    stepped past the end stop towards the straight leg within a chunk)."""
+    tr = simulate_legpress({"fiso_e": 14000.0, "vmax_e": 1.0, "pmax_e": 2000.0,
+                            "activation_rate": 10.0}, 85.0, math.pi / 2, 0.6, 1.5, 500.0)
+    meta = tr.metadata
+    assert meta["ended_by"] == "X_end" and meta["reached_end"]
+    assert tr.X.max() < meta["X_end"] and tr.X.max() > meta["X_end"] - 0.02
+    assert np.all(np.diff(tr.X) > 0) and np.all(tr.F > 0)
+
+
+@pytest.mark.parametrize("fiso", [1000.0, 5000.0, 15000.0])
+def test_plausible_subjects_never_fail_inside_cvodes(fiso):
+    """vmax_e 0.5-3 m/s, pmax_e 10-24 % of fiso vmax, 10-40/s, a load held at half the
+    maximal activation from a bent and a straighter knee: every push ends at the stop or where
+    the force vanishes."""
+    for vmax, share, rate, X0 in itertools.product([0.5, 1.5, 3.0], [0.1, 0.24], [10.0, 40.0],
+                                                   [0.45, 0.7]):
+        params = {"fiso_e": fiso, "vmax_e": vmax, "pmax_e": share * fiso * vmax,
+                  "activation_rate": rate}
+        load = 0.5 * legpress.geometric_function([X0])[0] * fiso / 9.81
+        tr = simulate_legpress(params, load, math.pi / 2, X0, 1.5, 500.0)
+        assert tr.metadata["ended_by"] in ("X_end", "force zero"), params
+        assert tr.X.max() < tr.metadata["X_end"] and np.all(tr.F > 0)
+
 # --- fitting ----------------------------------------------------------------------------------
 
 def _check_recovered(fit):
@@ -225,6 +253,33 @@ def test_isometric_trials_alone_say_nothing_about_vmax_and_pmax(trials):
     assert fit.params["vmax_e"] == pytest.approx(1.2 * TRUTH["vmax_e"])   # held at the start
     assert math.isnan(fit.stderr["vmax_e"]) and math.isnan(fit.ci["pmax_e"][0])
     assert fit.not_identifiable == ["vmax_e", "pmax_e"]
+    assert fit.held == ("vmax_e", "pmax_e") and fit.to_dict()["held"] == ["vmax_e", "pmax_e"]
+    assert fit.table().count("HELD at its start value") == 2
+
+
+def test_the_report_of_isometric_trials_flags_the_held_parameters(trials, tmp_path):
+    """Issue 12: the TOML writer failed on the NaN intervals of the held parameters."""
+    import tomllib
+
+    from kneestab.report import write_fit_report
+    with pytest.warns(LegPressFitWarning, match="vmax_e, pmax_e"):
+        fit = fit_legpress([trials["iso"]])
+    paths = write_fit_report(fit, tmp_path)
+    text = paths["parameters"].read_text()
+    assert "# vmax_e, pmax_e: not estimated" in text
+    data = tomllib.loads(text)
+    assert data["provenance"]["held"] == ["vmax_e", "pmax_e"]
+    assert data["provenance"]["converged"] is True
+    assert "ci_vmax_e" not in data["provenance"] and "ci_fiso_e" in data["provenance"]
+    assert data["parameters"]["vmax_e"] == 0.8          # the start value
+    assert "HELD" in paths["markdown"].read_text()
+    assert json.loads(paths["json"].read_text())["held"] == ["vmax_e", "pmax_e"]
+    # a failed fit (no finite estimates) writes its report but no parameter file
+    failed = dataclasses.replace(fit, params={n: math.nan for n in fit.params},
+                                 converged=False)
+    paths = write_fit_report(failed, tmp_path / "failed")
+    assert "parameters" not in paths and not (tmp_path / "failed" / "parameters.toml").exists()
+    assert "no parameters.toml" in paths["markdown"].read_text()
 
 
 def test_non_convergence_is_reported(trials):
@@ -262,6 +317,23 @@ def test_bad_trials_are_refused(trials_, error, match):
     with pytest.raises(error, match=match):
         fit_legpress(trials_)
 
+
+
+def test_the_load_is_checked_against_force_and_leg_extension(trials):
+    """Issue 12: a load in N given as kg (9.81 times too large) is refused with the hint."""
+    for key, load in (("25", 25.0), ("85", 85.0)):
+        assert legpress.implied_load(trials[key], 9.81) == pytest.approx(load, rel=0.01)
+    newton = dataclasses.replace(trials["85"], load_mass=85.0 * 9.81)
+    with pytest.raises(InputError, match=r"trial 0 .*load_mass = 833.85 kg .* imply 84.9 kg.*"
+                                         r"is load_mass in N\? give kg \(833.85 N = 85 kg\)"):
+        fit_legpress([newton])
+    with pytest.raises(InputError, match="check load_mass"):
+        fit_legpress([dataclasses.replace(trials["25"], load_mass=25.0 / 20)])
+
+
+def test_the_simulator_hints_at_a_load_in_newton():
+    with pytest.raises(ParameterError, match=r"too heavy.*834 N = 85 kg"):
+        simulate_legpress(TRUTH, 834.0, math.pi / 2, 0.6, 1.0, 100.0)
 
 def test_bad_arguments_are_refused(trials):
     good = [trials["85"]]
