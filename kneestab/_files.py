@@ -1,4 +1,5 @@
-"""Atomic file output: a file is either complete or absent, never half-written."""
+"""Atomic file output: a file is either complete or absent, never half-written; and reading a
+text file with every failure as one ``TrialError`` naming the file."""
 from __future__ import annotations
 
 import json
@@ -33,6 +34,25 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 def atomic_write_text(path, text: str) -> Path:
     """``atomic_write_bytes`` of the UTF-8 text."""
     return atomic_write_bytes(path, text.encode())
+
+
+def read_text_file(path, what: str = "text file") -> str:
+    """The UTF-8 text of ``path`` (a byte-order mark dropped), or ``TrialError`` naming the
+    file: missing, a folder, not UTF-8 (where), unreadable."""
+    from kneestab.errors import TrialError
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            return fh.read()
+    except FileNotFoundError:
+        raise TrialError("no such file", file=path) from None
+    except IsADirectoryError:
+        raise TrialError(f"is a directory, not a {what}", file=path) from None
+    except UnicodeDecodeError as exc:
+        raise TrialError(f"is not a UTF-8 text file ({exc.reason} at byte {exc.start})",
+                         file=path) from None
+    except OSError as exc:
+        raise TrialError(f"cannot be read ({exc.strerror})", file=path) from None
 
 
 def jsonable(obj):

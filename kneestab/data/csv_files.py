@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kneestab._files import atomic_write_text
+from kneestab._files import atomic_write_text, read_text_file
 from kneestab._validate import finite
 from kneestab.data.trials import (
     KINDS,
@@ -72,18 +72,7 @@ class _Table:
 def read_table(path) -> _Table:
     """Parse a trial CSV: metadata, header and the data rows (text, with their line numbers)."""
     path = Path(path)
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
-            text = fh.read()
-    except FileNotFoundError:
-        raise TrialError("no such file", file=path) from None
-    except IsADirectoryError:
-        raise TrialError("is a directory, not a trial file", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise TrialError(f"is not a UTF-8 text file ({exc.reason} at byte {exc.start})",
-                         file=path) from None
-    except OSError as exc:
-        raise TrialError(f"cannot be read ({exc.strerror})", file=path) from None
+    text = read_text_file(path, "trial file")
     metadata, meta_lines = {}, {}
     columns, header_line, rows = None, None, []
     for number, line in enumerate(text.splitlines(), start=1):

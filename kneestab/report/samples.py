@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kneestab._files import atomic_write_text
+from kneestab._files import atomic_write_text, read_text_file
 from kneestab.errors import InputError, TrialError
 
 UNITS, KINDS, END = "# units:", "# kinds:", "# end:"
@@ -132,15 +132,7 @@ def read_samples_csv(path) -> Samples:
     1-based line (and the column, for a bad value).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TrialError("no such file", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise TrialError(f"is not a UTF-8 text file ({exc.reason} at byte {exc.start})",
-                         file=path) from None
-    except OSError as exc:
-        raise TrialError(f"cannot be read ({exc.strerror})", file=path) from None
+    text = read_text_file(path, "samples file")
     lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1) if line.strip()]
     if not lines:
         raise TrialError("is empty", file=path)

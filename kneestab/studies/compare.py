@@ -154,23 +154,23 @@ class Comparison(Reported):
         activations over the whole cycle) against this comparison; ``reproduced`` is None
         when only some of the four variants were compared."""
         whole = sorted(v.label for v in self.variants if v.whole_cycle)
+        listing = ", ".join(whole) if whole else "none"
+        best = max(self.variants, key=lambda v: v.ok.mean())
+        best_text = (f"The best is {best.label}, stable and feasible over {best.ok.mean():.0%} "
+                     "of the cycle.")
         if len(self.variants) < len(PAPER_VARIANTS):
-            best = max(self.variants, key=lambda v: v.ok.mean())
+            reproduced = None
             text = (f"Of the variants compared ({', '.join(v.label for v in self.variants)}), "
-                    f"stable over the whole cycle: {', '.join(whole) if whole else 'none'} (the "
-                    f"paper, of all four: only MCR bi). The best is {best.label}, stable and "
-                    f"feasible over {best.ok.mean():.0%} of the cycle.")
-            return {"reproduced": None, "whole_cycle_stable": whole, "statement": text}
-        reproduced = whole == ["MCR bi"]
-        if reproduced:
+                    f"stable over the whole cycle: {listing} (the paper, of all four: only MCR "
+                    f"bi). {best_text}")
+        elif whole == ["MCR bi"]:
+            reproduced = True
             text = ("Reproduced: only MCR + biarticular flexor is stable with feasible "
                     "activations over the whole cycle, as the paper reports.")
         else:
-            best = max(self.variants, key=lambda v: v.ok.mean())
+            reproduced = False
             text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
-                    f"{', '.join(whole) if whole else 'none'} (the paper: only MCR bi). "
-                    f"The best is {best.label}, stable and feasible over "
-                    f"{best.ok.mean():.0%} of the cycle.")
+                    f"{listing} (the paper: only MCR bi). {best_text}")
         return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
 
     def summary(self) -> dict:

@@ -36,9 +36,9 @@ def test_every_class_with_a_summary_is_reported():
 
 @pytest.fixture(scope="module")
 def results():
-    from kneestab import data, dynamics, legpress, studies
+    from kneestab import data, dynamics, legpress
     from kneestab.demo import data_dir
-    from kneestab.studies import analysis, compare, cycle, sensitivity, sweeps
+    from kneestab.studies import analysis, compare, cycle, optimal, sensitivity, sweeps
     t, X, V, FG = kneestab.knee_bend(200)
     mcr = kneestab.Model("mcr", "bi")
     res = mcr.evaluate(X, V, FG, t=t)
@@ -70,8 +70,7 @@ def results():
     out["ForceConsistency"] = out["Kinematics"].consistency
     out["Agreement"] = out["Analysis"].agreements[0]
     small = kneestab.knee_bend(120, mean=0.82, amplitude=0.03)
-    out["OptimalActivations"] = studies.optimal.frozen_time_closed_form(mcr, *small,
-                                                                        verify=False)
+    out["OptimalActivations"] = optimal.frozen_time_closed_form(mcr, *small, verify=False)
     return out
 
 
