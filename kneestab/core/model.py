@@ -7,7 +7,15 @@ from types import MappingProxyType
 
 import numpy as np
 
-from kneestab._validate import arrays_1d, finite, in_domain, known_name, positive
+from kneestab._validate import (
+    arrays_1d,
+    bounded,
+    finite,
+    in_domain,
+    increasing,
+    known_name,
+    positive,
+)
 from kneestab.core.result import Result
 from kneestab.errors import InputError, KernelError, ParameterError, RangeError
 from kneestab.kernels import artefacts, backend_for, threads_for
@@ -20,6 +28,32 @@ NEWTON_TOLERANCE = 1e-12
 #: a NaN of the geometry within this fraction of the range's width from one of its ends is
 #: the degenerate end itself (e.g. the fully folded hinge knee), reported as a RangeError
 RANGE_END_MARGIN = 1e-6
+#: |value| bounds of evaluate's inputs: (unit, bound, what the bound is). No measured knee bend
+#: comes near them, and inside them the kernels' squares and products of forces and velocities
+#: stay far from float64's overflow (FG = 1e154 N overflowed the eigenvalues; 1e308 N gave
+#: NaN in a2 at X = 0.4 and inf at X = 0.7)
+INPUT_BOUNDS = {"V": ("m/s", 1e6, "1000 km/s"),
+                "FG": ("N", 1e12, "the weight of 100 million tonnes"),
+                "Ee": ("", 1e6, "a million times full activation"),
+                "Ef": ("", 1e6, "a million times full activation")}
+#: a parameter more than this factor larger than the largest default of its unit (0.43 m,
+#: 18 kN, 1 m/s, ...), or a positive one with a unit this factor smaller, is no leg's; beyond
+#: it the kernels overflow or underflow (fiso_e = 1e300 N or pmax_e = 1e-200 W: the Hill
+#: curve's slope at v = 0, about fiso^2 / pmax, or its constant b = pmax / fiso squared
+#: leaves float64, NaN in S; a hinge flexor path of kof, kuf = 4e-297 m: NaN in Gf). Positive
+#: ratios may be tiny: hip_knee_ratio -> 0 is the monoarticular flexor.
+PARAMETER_FACTOR = 1e6
+#: plausible values for a human leg (SI), quoted when a parameter is refused: the parameter
+#: space's box (lengths: gait2392, KneeExt; forces: 2 x quadriceps 11-13 kN plus hip extensors,
+#: Narici 1992; 2 x gait2392 hamstrings; pmax = rho fiso vmax with rho 0.06-0.20 at the
+#: default fiso and vmax; optimum flexions: Hoy 1990, torque peaks at 60-80 deg)
+PLAUSIBLE = {"m": (55.0, 95.0), "lo": (0.38, 0.50), "lu": (0.38, 0.48),
+             "fiso_e": (12e3, 30e3), "vmax_e": (0.5, 1.2), "pmax_e": (864.0, 2880.0),
+             "lopt_e": (0.07, 0.12), "flexion_opt_e": (math.radians(40), math.radians(100)),
+             "fiso_f": (3e3, 10e3), "vmax_f": (0.6, 1.5), "pmax_f": (360.0, 1200.0),
+             "lopt_f": (0.07, 0.20), "flexion_opt_f": (math.radians(20), math.radians(90)),
+             "r": (0.045, 0.065), "ku": (0.05, 0.10), "kuf": (0.02, 0.06),
+             "trochlea_radius": (0.035, 0.055)}
 
 
 @dataclass(frozen=True)
@@ -35,11 +69,16 @@ class ParameterInfo:
 
 
 _INFO: dict[str, dict[str, ParameterInfo]] = {}  # per variant, built once
+_SCALES: dict[str, dict[str, float]] = {}        # per variant: unit -> largest |default|
 
 
 def _variant_info(meta: dict) -> dict[str, ParameterInfo]:
     if meta["variant"] not in _INFO:
-        _INFO[meta["variant"]] = {p["name"]: ParameterInfo(**p) for p in meta["parameters"]}
+        info = {p["name"]: ParameterInfo(**p) for p in meta["parameters"]}
+        scales: dict[str, float] = {}
+        for p in info.values():
+            scales[p.unit] = max(scales.get(p.unit, 0.0), abs(p.default))
+        _INFO[meta["variant"]], _SCALES[meta["variant"]] = info, scales
     return _INFO[meta["variant"]]
 
 
@@ -76,11 +115,12 @@ class Model:
 
     def _set(self, values: dict, changes: dict) -> None:
         """Check ``changes`` only (``values`` are valid already) and run the prepare kernel."""
-        values.update(self.checked_parameters(changes))
+        changes = self.checked_parameters(changes)
+        values.update(changes)
         self._values = values
         self._vector = np.fromiter(values.values(), dtype=np.float64, count=len(values))
         self._vector.flags.writeable = False
-        self._derived, self._range = self._prepare()
+        self._derived, self._range = self._prepare(changes)
         self._derived.flags.writeable = False
 
     # --- parameters ------------------------------------------------------------------------
@@ -131,7 +171,7 @@ class Model:
             out[name] = in_domain(name, x, info.domain, info.unit)
         return out
 
-    def _prepare(self):
+    def _prepare(self, changes: dict):
         prep = self._meta["prepare"]
         out, _ = self._kernels.run(prep["function"], list(self._vector[:, None]), 1, [],
                                         prep["n_out"], 1)
@@ -145,6 +185,9 @@ class Model:
                 values = ", ".join(f"{n}={self._values[n]:g}" for n in check["parameters"])
                 raise ParameterError(f"impossible parameters: {check['message']} is violated "
                                      f"({values})")
+        # after the constraints, whose messages say more (lo = 1e12: "lo <= 1e6*lu")
+        for name in changes:
+            self._check_magnitude(name)
         derived = out[:n_derived]
         if not np.all(np.isfinite(derived)):
             bad = [n for n, v in zip(prep["derived"], derived) if not math.isfinite(v)]
@@ -154,6 +197,27 @@ class Model:
             raise ParameterError(f"impossible parameters: the valid range of X ({lo:g}, {hi:g}) "
                                  f"m is empty ({self._describe_range_parameters()})")
         return derived, (lo, hi)
+
+    def _check_magnitude(self, name: str) -> None:
+        """ParameterError if parameter ``name`` is beyond PARAMETER_FACTOR of its unit's scale
+        (or, positive with a unit, below it)."""
+        value, info = self._values[name], self._info[name]
+        scale = _SCALES[self.variant][info.unit] or 1.0
+        unit = f" {info.unit}" if info.unit != "1" else ""
+        if abs(value) > PARAMETER_FACTOR * scale:
+            bound, factor = f"|{name}| <= {PARAMETER_FACTOR * scale:g}{unit}", PARAMETER_FACTOR
+        elif info.domain == "positive" and unit and value < scale / PARAMETER_FACTOR:
+            bound, factor = f"{name} >= {scale / PARAMETER_FACTOR:g}{unit}", 1 / PARAMETER_FACTOR
+        else:
+            return
+        lo, hi = PLAUSIBLE.get(name, (None, None))
+        typical = (f"plausible for a human leg: {lo:g}-{hi:g}{unit}" if lo is not None
+                   else f"default {info.default:g}{unit}")
+        among = f"the parameters in {info.unit}" if unit else "the dimensionless parameters"
+        raise ParameterError(f"parameter {name} = {value:g}{unit} fits no leg: {bound} "
+                             f"is accepted (10^{math.log10(factor):g} times the largest default "
+                             f"among {among}, a margin that keeps the kernels from overflowing "
+                             f"or underflowing); {typical}")
 
     def _describe_range_parameters(self) -> str:
         return ", ".join(f"{n}={self._values[n]:g}" for n in ("lo", "lu") if n in self._values)
@@ -233,10 +297,12 @@ class Model:
         data = arrays_1d(arrays)
         n = data["X"].size
         self._check_range(data["X"])
-        if "t" in data and n > 1 and not np.all(np.diff(data["t"]) > 0):
-            i = int(np.argmax(~(np.diff(data["t"]) > 0)))
-            raise InputError(f"t must increase strictly; t[{i}]={data['t'][i]:g} is followed "
-                             f"by t[{i + 1}]={data['t'][i + 1]:g}")
+        for name, (unit, bound, meaning) in INPUT_BOUNDS.items():
+            if name in data:
+                bounded(name, data[name], bound, unit,
+                        f"{meaning}, which no knee bend comes near; check the units")
+        if "t" in data:
+            increasing("t", data["t"])
         zero = np.zeros(1)  # broadcast by the batch loop: no array of zeros
         meta = self._meta["sample"]
         given = {"X": data["X"], "V": data["V"], "FG": data["FG"],
@@ -320,4 +386,4 @@ def _check_finite(fields: dict, data: dict, nonfinite: int) -> None:
         given = ", ".join(f"{k}[{i}]={v[i]:g}" for k, v in data.items())
         raise InputError(f"{given} gives {name} = {fields[name][i]:g}: the input is beyond "
                          "what the model represents in floating point (X at the end of its "
-                         "range, or an absurd force or velocity)")
+                         "range, or an extreme force, velocity or parameter)")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kneestab._protocol import Reported
-from kneestab._validate import positive, vector
+from kneestab._validate import finite, increasing, measured, positive
 from kneestab.data.processing import CUTOFF_EMG, butterworth, sampling_rate, zero_lag
 from kneestab.errors import InputError
 
@@ -72,7 +72,7 @@ def lagged_correlation(t, emg, predicted, max_lag: float = MAX_LAG) -> tuple[flo
     maximises Pearson's r over the overlapping, defined samples."""
     t, emg, predicted = (np.asarray(a, dtype=float) for a in (t, emg, predicted))
     step = float(np.median(np.diff(t)))
-    k_max = min(int(round(max_lag / step)), t.size // 4)
+    k_max = int(round(min(max_lag / step, t.size // 4)))  # bounded before int(): may be inf
     best = (0.0, -np.inf)
     for k in range(-k_max, k_max + 1):
         # EMG at t pairs with the prediction at t + k*step
@@ -93,6 +93,8 @@ def agreement(t, predicted, percent_mvc, muscle: str, group: str,
     if not (t.shape == pred.shape == emg.shape) or t.ndim != 1:
         raise InputError(f"{muscle}: t, prediction and EMG must be 1-D arrays of one length, "
                          f"got {t.shape}, {pred.shape}, {emg.shape}")
+    t = increasing("t", measured("t", t))  # the lags are steps of t
+    max_lag = finite("max_lag", max_lag)
     emg = emg / 100.0
     ok = np.isfinite(pred) & np.isfinite(emg)
     if ok.sum() < MIN_SAMPLES:
@@ -136,7 +138,7 @@ def emg_envelope(emg, rate: float, cutoff: float = CUTOFF_EMG, *, order: int = 4
     at ``cutoff`` Hz. For a zero-mean carrier of standard deviation s(t) with Gaussian
     amplitude distribution the envelope is s(t) * sqrt(2 / pi). Not clipped at 0.
     """
-    x = vector("emg", emg)
+    x = measured("emg", emg)
     x = x - x.mean()
     if highpass is not None:
         sos = butterworth("highpass", rate, highpass, order)
@@ -149,12 +151,13 @@ def best_interval(envelope, rate: float, duration: float, *, t0: float = 0.0
                   ) -> tuple[float, float]:
     """The window (start, stop) in s of length ``duration`` with the highest mean envelope
     (the plateau of a maximum voluntary contraction)."""
-    env = vector("envelope", envelope)
+    env = measured("envelope", envelope)
     rate, duration = positive("rate", rate), positive("duration", duration)
-    w = int(round(duration * rate)) + 1
-    if w > env.size:
+    samples = duration * rate  # compared as a float first: round(1e300 s x 1 kHz) is inf
+    if samples > env.size or round(samples) + 1 > env.size:
         raise InputError(f"duration {duration:g} s is longer than the recording "
                          f"({(env.size - 1) / rate:g} s)")
+    w = round(samples) + 1
     c = np.concatenate([[0.0], np.cumsum(env)])
     means = (c[w:] - c[:-w]) / w
     i = int(np.argmax(means))
@@ -173,12 +176,14 @@ def mvc_amplitude(mvc_emg, rate: float, interval, *, cutoff: float = CUTOFF_EMG,
     mean (:func:`best_interval`).
     """
     env = emg_envelope(mvc_emg, rate, cutoff, order=order, highpass=highpass)
-    rate = float(rate)
+    rate, t0 = float(rate), finite("t0", t0)
     if np.isscalar(interval):
         interval = best_interval(env, rate, interval, t0=t0)
     try:
+        if np.iscomplexobj(interval):  # float() of a NumPy complex only warns
+            raise TypeError
         start, stop = (float(v) for v in interval)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"interval must be (start, stop) in s or a duration, got {interval!r}"
                          ) from None
     times = t0 + np.arange(env.size) / rate
@@ -199,7 +204,7 @@ def normalise_emg(envelope, mvc_amplitude: float) -> np.ndarray:
 
     Use the same envelope options (cut-off, high-pass) for the trial and the MVC recording.
     """
-    env = vector("envelope", envelope)
+    env = measured("envelope", envelope)
     mvc = positive("mvc_amplitude", mvc_amplitude)
     with np.errstate(over="ignore"):
         out = 100.0 * env / mvc

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kneestab._protocol import Reported
-from kneestab._validate import positive, vector
+from kneestab._validate import SIGNAL_LIMIT, finite, increasing, measured, positive
 from kneestab.errors import InputError
 
 #: Default cut-offs (Hz). Markers 6 Hz: knee bends run at about 1.5 Hz [paper], so X carries
@@ -38,18 +38,20 @@ from kneestab.errors import InputError
 CUTOFF_MARKERS = 6.0
 CUTOFF_FORCE = 20.0
 CUTOFF_EMG = 6.0
+#: shortest time step (s): a sampling rate of 1 GHz, beyond any marker, force or EMG recording
+#: (steps near float64's smallest numbers overflowed 1/step and made a cubic spline singular)
+MIN_TIME_STEP = 1e-9
+#: smallest cut-off, as a fraction of the Nyquist frequency: below about 1e-8 the Butterworth
+#: poles round to 1 in float64 (SciPy's initial conditions are then a singular system, or the
+#: gain at 0 Hz is wrong by percent); 1e-6 keeps a factor of 100 (0.5 mHz at 1 kHz)
+MIN_CUTOFF_RATIO = 1e-6
 
 
 def _time(t, n: int | None = None, name: str = "t") -> np.ndarray:
-    t = vector(name, t, min_size=2)
+    t = measured(name, t, min_size=2)
     if n is not None and t.size != n:
         raise InputError(f"{name} has length {t.size}, but the signal has length {n}")
-    bad = ~(np.diff(t) > 0)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputError(f"{name} must increase strictly; {name}[{i}]={t[i]:g} is followed by "
-                         f"{name}[{i + 1}]={t[i + 1]:g}")
-    return t
+    return increasing(name, t, min_step=MIN_TIME_STEP)
 
 
 def sampling_rate(t, *, tolerance: float = 0.1) -> float:
@@ -75,9 +77,9 @@ def resample(t, y, t_new, *, method: str = "linear") -> np.ndarray:
     ``method="linear"`` (np.interp) or ``"cubic"`` (not-a-knot cubic spline: smooth first and
     second derivatives, for marker trajectories that will be differentiated).
     """
-    y = vector("y", y, min_size=2)
+    y = measured("y", y, min_size=2)
     t = _time(t, y.size)
-    t_new = vector("t_new", t_new)
+    t_new = measured("t_new", t_new)
     span = t[-1] - t[0]
     if t_new.min() < t[0] - 1e-9 * span or t_new.max() > t[-1] + 1e-9 * span:
         raise InputError(f"t_new spans [{t_new.min():g}, {t_new.max():g}] s, beyond the "
@@ -105,6 +107,10 @@ def butterworth(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
     if cutoff >= nyquist:
         raise InputError(f"cutoff {cutoff:g} Hz must be below the Nyquist frequency "
                          f"{nyquist:g} Hz (rate {rate:g} Hz / 2)")
+    if cutoff < MIN_CUTOFF_RATIO * nyquist:
+        raise InputError(f"cutoff {cutoff:g} Hz is below {MIN_CUTOFF_RATIO:g} x the Nyquist "
+                         f"frequency {nyquist:g} Hz (rate {rate:g} Hz / 2): such a filter rounds "
+                         "to a singular one; raise the cutoff or resample to a lower rate")
     try:
         return butter(int(order), cutoff, btype=kind, fs=rate, output="sos")
     except ValueError as exc:  # e.g. a denormal cutoff / Nyquist ratio that rounds to 0
@@ -132,7 +138,7 @@ def lowpass(x, rate: float, cutoff: float, order: int = 4) -> np.ndarray:
     ``order`` per pass; run forward and backward (no phase shift, -6 dB at ``cutoff``).
     Errors: ``cutoff`` >= Nyquist (rate/2), a signal too short for the filter, non-finite x.
     """
-    x = vector("x", x)
+    x = measured("x", x)
     sos = butterworth("lowpass", rate, cutoff, order)
     return zero_lag(sos, x, float(rate), float(cutoff), "x")
 
@@ -148,7 +154,7 @@ def derivatives(t, X) -> tuple[np.ndarray, np.ndarray]:
     The truncation error of central differences is about (2 pi f h)^2 / 12 relative, i.e.
     < 1e-3 for content below 6 Hz sampled at >= 200 Hz.
     """
-    X = vector("X", X, min_size=3)
+    X = measured("X", X, min_size=3)
     t = _time(t, X.size)
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
         V = np.gradient(X, t, edge_order=2)
@@ -204,14 +210,16 @@ def force_consistency(t, FG, A, mass: float, *, g: float = 9.81, trim: float = 0
                       max_relative: float = 0.1, min_correlation: float = 0.9,
                       max_lag: float = 0.2) -> ForceConsistency:
     """Compare a measured force ``FG`` (N) with ``mass * (A + g)`` (see ForceConsistency)."""
-    FG = vector("FG", FG, min_size=3)
-    A = vector("A", A, min_size=3)
+    FG = measured("FG", FG, min_size=3)
+    A = measured("A", A, min_size=3)
     t = _time(t, FG.size)
     if A.size != FG.size:
         raise InputError(f"A has length {A.size}, but FG has length {FG.size}")
-    mass, g = positive("mass", mass), positive("g", g)
-    trim = float(trim)
-    if not (math.isfinite(trim) and trim >= 0):
+    # bounded like the signals: m (A + g) and its square must not overflow
+    mass = positive("mass", mass, at_most=SIGNAL_LIMIT)
+    g = positive("g", g, at_most=SIGNAL_LIMIT)
+    trim, max_lag = finite("trim", trim), finite("max_lag", max_lag)
+    if trim < 0:
         raise InputError(f"trim must be >= 0 s, got {trim!r}")
     keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
     if keep.sum() < 3:
@@ -243,8 +251,8 @@ def force_consistency(t, FG, A, mass: float, *, g: float = 9.81, trim: float = 0
 
 
 def _lag(t, a, b, max_lag) -> float:
-    step = (t[-1] - t[0]) / (t.size - 1)
-    k_max = min(int(max_lag / step), t.size // 2)
+    step = float(t[-1] - t[0]) / (t.size - 1)
+    k_max = int(min(max_lag / step, t.size // 2))  # bounded before int(): max_lag may be huge
     best, best_k = -np.inf, 0
     for k in range(-k_max, k_max + 1):
         if k >= 0:
@@ -294,8 +302,8 @@ def knee_bend_kinematics(trial, cutoff_markers: float = CUTOFF_MARKERS,
     """
     t = _time(trial.t)
     rate = sampling_rate(t)
-    X = vector("X", trial.X)
-    FG = vector("FG", trial.FG)
+    X = measured("X", trial.X)
+    FG = measured("FG", trial.FG)
     if X.size != t.size or FG.size != t.size:
         raise InputError(f"trial {trial.name!r}: t, X, FG have lengths {t.size}, {X.size}, "
                          f"{FG.size}")
@@ -324,7 +332,7 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
     ``min_period`` (s) apart. Pass the filtered X. Fewer than two extrema -> InputError.
     """
     from scipy.signal import find_peaks
-    X = vector("X", X, min_size=3)
+    X = measured("X", X, min_size=3)
     t = _time(t, X.size)
     if at not in ("min", "max"):
         raise InputError(f"at must be 'min' or 'max', got {at!r}")
@@ -336,8 +344,8 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
         prominence = 0.3 * span
     prominence = positive("prominence", prominence)
     min_period = positive("min_period", min_period)
-    step = (t[-1] - t[0]) / (t.size - 1)
-    distance = max(1, int(round(min_period / step)))
+    step = float(t[-1] - t[0]) / (t.size - 1)  # a Python float: min_period / step may be inf
+    distance = max(1, int(round(min(min_period / step, X.size))))
     peaks, _ = find_peaks(-X if at == "min" else X, prominence=prominence, distance=distance)
     if peaks.size < 2:
         what = "minima" if at == "min" else "maxima"
@@ -349,7 +357,7 @@ def detect_cycles(t, X, *, at: str = "min", prominence: float | None = None,
 def cycle_features(t, X, cycles) -> dict[str, list[float]]:
     """Per-cycle ``duration`` (s), ``frequency`` (Hz), ``X_min``, ``X_max`` and ``amplitude``
     (X_max - X_min, m) of cycles from :func:`detect_cycles`."""
-    X = vector("X", X)
+    X = measured("X", X)
     t = _time(t, X.size)
     out = {"duration": [], "frequency": [], "X_min": [], "X_max": [], "amplitude": []}
     for i0, i1 in cycles:

@@ -6,7 +6,16 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.data.emg import agreement, compare_emg, group_of, lagged_correlation
+from kneestab.data.emg import (
+    agreement,
+    best_interval,
+    compare_emg,
+    emg_envelope,
+    group_of,
+    lagged_correlation,
+    mvc_amplitude,
+    normalise_emg,
+)
 from kneestab.report import emg_figure
 
 
@@ -69,3 +78,16 @@ def test_bad_input():
         agreement(t, t[:-1], t, "vl", "extensor")
     with pytest.raises(InputError, match="only 0 samples"):
         agreement(t, np.full(20, np.nan), t, "vl", "extensor")
+
+
+@pytest.mark.parametrize("call, match", [   # found by fuzzing (issue 12)
+    (lambda: emg_envelope(np.r_[np.zeros(39), 1.7976931348623157e308], 100.0),
+     r"emg\[39\] = 1.79769e\+308 is beyond \|emg\| <= 1e\+50"),   # overflow in the mean
+    (lambda: mvc_amplitude(np.sin(np.arange(40.0)), 100.0, np.array([1 + 1j])),
+     r"interval must be \(start, stop\)"),                            # NumPy's ComplexWarning
+    (lambda: best_interval(np.ones(10), 1e300, 1e10), r"duration 1e\+10 s is longer"),  # int(inf)
+    (lambda: normalise_emg([1e300], 1.0), r"envelope\[0\] = 1e\+300 is beyond"),
+])
+def test_values_beyond_any_recording(call, match):
+    with pytest.raises(InputError, match=match):
+        call()

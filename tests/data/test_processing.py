@@ -60,6 +60,12 @@ def test_lowpass_keeps_amplitude_and_phase_of_a_sine_and_removes_noise(rng):
     (dict(x=np.r_[np.ones(50), np.nan]), r"x\[50\] = nan is not finite"),
     (dict(order=0), r"order must be an integer from 1 to 12"),
     (dict(rate=0.0), r"rate must be finite and > 0"),
+    # found by fuzzing (issue 12): overflow in multiply, SciPy's LinAlgError (singular matrix)
+    # and int(inf) for the padding
+    (dict(x=np.r_[np.zeros(99), 1.7976931348623157e308]),
+     r"x\[99\] = 1.79769e\+308 is beyond \|x\| <= 1e\+50: no recording"),
+    (dict(cutoff=1e-300), r"cutoff 1e-300 Hz is below 1e-06 x the Nyquist frequency 500 Hz"),
+    (dict(rate=1e308, cutoff=1.0), r"cutoff 1 Hz is below 1e-06 x the Nyquist frequency"),
 ])
 def test_lowpass_errors(args, match):
     kw = {"x": np.ones(100), "rate": RATE, "cutoff": 6.0, **args}
@@ -96,6 +102,32 @@ def test_resample_and_sampling_rate():
     assert sampling_rate(t) == pytest.approx(200.0)
     with pytest.raises(InputError, match="not uniformly sampled.*resample first"):
         sampling_rate(np.r_[t[:50], t[51:]])
+
+
+def test_lowest_cutoff_still_filters():
+    """MIN_CUTOFF_RATIO keeps a margin: at 1e-6 x Nyquist the filter still passes 0 Hz."""
+    x = 0.8 + 0.01 * np.sin(np.arange(2000))
+    y = lowpass(x, 1000.0, 1000.0 / 2 * 1e-6, 4)
+    assert np.all(np.abs(y - 0.8) < 0.02)
+
+
+@pytest.mark.parametrize("call, match", [   # found by fuzzing (issue 12)
+    (lambda: sampling_rate([0.0, 5e-324]), r"t\[1\] - t\[0\] = 4.94066e-324 s is below 1e-09 s"),
+    (lambda: resample([-1.7976931348623157e308, 0.0], [0.5, 0.6], [0.1]),
+     r"t\[0\] = -1.79769e\+308 is beyond \|t\| <= 1e\+50"),
+    (lambda: resample(np.arange(40) / 100, np.r_[np.zeros(39), 1e300], [0.1], method="cubic"),
+     r"y\[39\] = 1e\+300 is beyond"),
+    (lambda: derivatives([0.0, 5e-324, 1e-323], [0.0, 1.0, 0.0]), r"is below 1e-09 s"),
+    (lambda: detect_cycles(np.arange(40) / 100, np.sin(np.arange(40)),
+                           min_period=1.7976931348623157e308),
+     r"found \d+ minima"),
+    (lambda: force_consistency(np.arange(40) / 100, np.ones(40), np.ones(40), 1e300, trim=0),
+     r"mass = 1e\+300 is beyond 1e\+50"),
+])
+def test_values_beyond_any_recording(call, match):
+    """Were NumPy RuntimeWarnings (overflow in divide, subtract, multiply) or int(inf)."""
+    with pytest.raises(InputError, match=match):
+        call()
 
 
 # --- force consistency ------------------------------------------------------------------------

@@ -10,6 +10,7 @@ test prints the table and checks that at least 10^4 cases ran.
 from __future__ import annotations
 
 import collections
+import fractions
 import math
 import os
 import re
@@ -114,6 +115,18 @@ def signal(draw, good, n, wild=0.15):
 
 ODD_VALUES = st.sampled_from([None, "0.8", "abc", [], [[1.0, 2.0]], {"a": 1}, 1 + 2j,
                               np.array([1 + 1j]), np.float32(0.8), True, b"\x00"])
+
+#: numbers float64 cannot hold (issue 12 §4): integers and Fractions beyond 1.8e308 (2**1034
+#: over at most 1000 is still beyond it)
+HUGE_INTS = st.integers(2 ** 1034, 10 ** 400).flatmap(lambda n: st.sampled_from([n, -n]))
+BEYOND_FLOAT = st.one_of(HUGE_INTS, st.builds(fractions.Fraction, HUGE_INTS, st.integers(1, 1000)))
+#: items that make a list ragged or nested
+RAGGED = st.sampled_from([[0.7], [[0.7]], (0.7, 0.7), np.array([0.7]), []])
+
+
+def huge_floats(least: float):
+    """Floats of magnitude ``least`` up to the largest float, either sign."""
+    return st.floats(least, 1.7976931348623157e308).flatmap(lambda x: st.sampled_from([x, -x]))
 
 
 # --- models -----------------------------------------------------------------------------------
@@ -237,6 +250,37 @@ def test_absurd_geometry_refused(knee, changes, named):
         MODELS[(knee, "mono")].with_params(**changes)
 
 
+@fuzz(600)
+@given(st.sampled_from(VARIANTS), st.data())
+@example(("hinge", "mono"), {"lo": 10 ** 400})                           # was OverflowError
+@example(("hinge", "mono"), {"lo": fractions.Fraction(10 ** 400, 3)})    # was OverflowError
+@example(("mcr", "bi_geometric"), {"fiso_e": 1e300})   # was KernelError (NaN in S) at evaluate
+@example(("hinge", "mono"), {"pmax_e": 1e-200})        # the Hill constant b underflowed: NaN
+@example(("mcr", "bi"), {"flexor_insertion_x": 1e200})       # its square overflowed: NaN
+@example(("hinge", "mono"), {"stiffness_margin": 1e306})     # NaN in a2
+@example(("hinge", "mono"), {"kuf": 4e-298})                 # NaN in Gf (with a tiny kof)
+def test_with_params_beyond_any_leg(variant, data):
+    """A number float64 cannot hold, a parameter more than PARAMETER_FACTOR times its unit's
+    largest default or a positive one with a unit that much smaller: a ParameterError
+    naming it."""
+    from kneestab.core.model import _SCALES, PARAMETER_FACTOR
+    model = MODELS.get(variant) or kneestab.Model(*variant)
+    if isinstance(data, dict):
+        (name, value), = data.items()
+    else:
+        name = data.draw(st.sampled_from(sorted(model.params)))
+        info = model.parameter_info[name]
+        scale = _SCALES[model.variant][info.unit]
+        small = st.floats(0, scale / PARAMETER_FACTOR, exclude_max=True)
+        tiny = info.domain == "positive" and info.unit != "1"
+        value = data.draw(st.one_of(BEYOND_FLOAT, huge_floats(PARAMETER_FACTOR * scale * 1.001),
+                                    *([small] if tiny else [])))
+    with pytest.raises(kneestab.ParameterError, match=re.escape(name)) as info:
+        model.with_params(**{name: value})
+    assert "\n" not in str(info.value)
+    OUTCOMES["with_params (beyond any leg)"][type(info.value).__name__] += 1
+
+
 @fuzz(300)
 @given(st.sampled_from(["hinge", "mcr", "HINGE", "", "knee", None, 3]),
        st.sampled_from(["mono", "bi", "bi_geometric", "Bi", "", None]),
@@ -295,6 +339,40 @@ def test_evaluate_prescribed(case):
         for a in (region.Ef_low, region.Ef_high, region.Ee_low, region.Ee_high):
             assert np.isfinite(a[region.exists]).all()
         OUTCOMES["activation_region"]["result"] += 1
+
+
+EVALUATE_ARGS = ["X", "V", "FG", "Ee", "Ef", "t"]
+
+
+@fuzz(800)
+@given(st.sampled_from(VARIANTS), st.sampled_from(EVALUATE_ARGS), st.integers(0, 2),
+       st.one_of(BEYOND_FLOAT, RAGGED, huge_floats(1.000001e12)), st.sampled_from(["list", "object"]))
+@example(("hinge", "mono"), "X", 0, 10 ** 400, "list")                 # was OverflowError
+@example(("hinge", "mono"), "FG", 1, fractions.Fraction(10 ** 400, 3), "list")  # OverflowError
+@example(("hinge", "mono"), "X", 1, [0.7], "list")               # was NumPy's ValueError
+@example(("hinge", "mono"), "FG", 0, 1e308, "list")   # X = 0.4: KernelError; X = 0.7: InputError
+@example(("hinge", "mono"), "t", 0, -1e308, "list")   # t[1] - t[0] overflowed
+def test_evaluate_beyond_float(variant, name, i, value, how):
+    """A number float64 cannot hold, a ragged item or a huge float in any argument of evaluate:
+    an InputError naming the argument and the sample; a huge t (carried only) may pass."""
+    model = MODELS[variant]
+    lo, hi = model.valid_range
+    args = {"X": list(lo + (hi - lo) * np.array([0.47, 0.5, 0.8])), "V": [-6.7, 0.0, 1.0],
+            "FG": [1e308 if value == 1e308 else 700.0, 700.0, 800.0], "Ee": [0.5, 0.3, 0.2],
+            "Ef": [0.1, 0.0, 0.2], "t": [0.0, 0.01, 0.02]}
+    args[name][i] = value
+    if how == "object":
+        args[name] = np.array(args[name] + [None], dtype=object)[:-1]  # keeps a list item whole
+    prescribed = {"Ee": args["Ee"], "Ef": args["Ef"]} if name in ("Ee", "Ef") else {}
+    try:
+        res = model.evaluate(args["X"], args["V"], args["FG"], t=args["t"], **prescribed)
+    except kneestab.InputError as exc:
+        assert f"{name}[{i}]" in str(exc), str(exc)
+        OUTCOMES["evaluate (beyond float)"][type(exc).__name__] += 1
+        return
+    assert name == "t" and isinstance(value, float), f"{name}[{i}] = {value!r} gave a result"
+    check_result(model, res, args["X"], args["V"], args["FG"], *prescribed.values())
+    OUTCOMES["evaluate (beyond float)"]["result"] += 1
 
 
 @fuzz(1000)
@@ -415,15 +493,47 @@ def test_floquet_multipliers(data):
 
 
 # --- processing -------------------------------------------------------------------------------
+class Drawn:
+    """Stands for ``st.data()`` in an ``@example``: hands out recorded draws in order (a case
+    hypothesis found, replayed through the same test body)."""
+
+    def __init__(self, *values):
+        self.values = list(values)
+
+    def draw(self, strategy):
+        return self.values.pop(0)
+
+
+T40 = np.arange(40) / 100.0
+#: samples near the largest float (found with more examples than CI runs: issue 12)
+HUGE_X = np.r_[np.zeros(37), 1e300, 1.7976931348623157e308, 0.0]
+
+
 @fuzz(1500)
 @given(st.data())
 @example(None)
+# draws: n, t, x, rate, cutoff, order, the function, its extra draws
+@example(Drawn(40, T40, HUGE_X, 100.0, 6.0, 4, "resample", "cubic"))  # overflow in the spline
+@example(Drawn(40, T40, HUGE_X, 100.0, 6.0, 4, "lowpass"))        # overflow in multiply
+@example(Drawn(40, T40, HUGE_X, 100.0, 6.0, 4, "emg_envelope"))   # overflow in the mean
+@example(Drawn(40, T40, HUGE_X, 9038.66, 6.0, 1, "mvc_amplitude", 0.1))     # the same
+@example(Drawn(2, np.array([0.0, 5e-324]), np.zeros(2), 100.0, 6.0, 4, "sampling_rate"))  # 1/step
+@example(Drawn(2, np.array([-1.7976931348623157e308, 0.0]), np.array([0.5, 0.6]), 100.0, 6.0,
+               4, "resample", "linear"))                          # t[-1] - t[0] overflowed
+@example(Drawn(40, T40, np.sin(np.arange(40.0)), 100.0, 1e-300, 4, "lowpass"))  # LinAlgError
+@example(Drawn(40, T40, np.sin(np.arange(40.0)), 1e308, 1.0, 4, "lowpass"))     # int(inf)
+@example(Drawn(40, T40, np.sin(np.arange(40.0)), 100.0, 6.0, 4, "mvc_amplitude",
+               np.array([1 + 1j])))                               # NumPy's ComplexWarning
 def test_processing(data):
     if data is None:  # regression: a denormal MVC amplitude gave inf %MVC silently
         with pytest.raises(kneestab.InputError, match="mvc_amplitude"):
             emg.normalise_emg([1.0], 5e-324)
         with pytest.raises(kneestab.InputError, match="cutoff"):  # was SciPy's ValueError
             processing.lowpass(np.zeros(50), 100.0, 5e-324)
+        with pytest.raises(kneestab.InputError, match="duration"):  # was int(inf)
+            emg.best_interval(np.ones(10), 1e300, 1e10)
+        with pytest.raises(kneestab.InputError, match="mass"):      # overflow in multiply
+            processing.force_consistency(T40, np.ones(40), np.ones(40), 1e300)
         return
     n = data.draw(st.sampled_from([0, 1, 2, 3, 5, 40, 200]))
     t = data.draw(st.one_of(st.just(np.arange(n) / 100.0), signal(st.floats(0, 10), n)))
