@@ -1,4 +1,4 @@
-"""The output folder of a subcommand, checked before any work is done.
+"""The output folder (or file) of a subcommand, checked before any work is done.
 
 Every report module declares the files it may write (``FILES``, glob patterns). A folder that
 already holds such files from an earlier run is refused - new results beside stale ones would
@@ -18,11 +18,7 @@ def prepare_out(out, patterns, overwrite: bool) -> Path:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file, not a folder; give a folder")
-    existing = out
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError(f"--out {out}: cannot write into {existing}; give another folder")
+    _writable(out, out)
     if not out.is_dir():
         return out
     stale = sorted({p for pattern in patterns for p in out.glob(pattern) if p.is_file()})
@@ -33,6 +29,27 @@ def prepare_out(out, patterns, overwrite: bool) -> Path:
     for p in stale:
         p.unlink()
     return out
+
+
+def prepare_out_file(path, overwrite: bool) -> Path:
+    """Check an output file's place before any work: a folder that can be written, and no
+    file of that name unless ``overwrite``."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"--out {path}: is a folder; give a file name")
+    if path.exists() and not overwrite:
+        raise InputError(f"--out {path}: exists; give --overwrite to replace it, or another "
+                         "--out")
+    _writable(path.parent, path)
+    return path
+
+
+def _writable(folder: Path, out: Path) -> None:
+    existing = folder
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"--out {out}: cannot write into {existing}; give another place")
 
 
 def add_out_arguments(parser, default: str) -> None:

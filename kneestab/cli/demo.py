@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from kneestab.cli._out import add_out_arguments, prepare_out
+
 
 def add_arguments(parser) -> None:
     """The options of ``kneestab demo``."""
-    parser.add_argument("--out", default="out/demo", help="output folder")
+    add_out_arguments(parser, "out/demo")
     parser.add_argument("--samples", type=int, default=400,
                         help="samples over one default knee bend in the comparison")
     parser.add_argument("--data-dir", action="store_true",
@@ -27,6 +29,10 @@ def run(args) -> int:
     if args.data_dir:
         print(demo.data_dir())
         return 0
+    from kneestab.report import analysis, compare, legpress
+    for folder, files in (("fit", legpress.FILES), ("analyze", analysis.FILES),
+                          ("compare", compare.FILES)):
+        prepare_out(Path(args.out) / folder, files, args.overwrite)
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
     demo.run(args.out, samples=args.samples, progress=say)
     print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "

@@ -4,23 +4,26 @@ from __future__ import annotations
 
 import sys
 
+from kneestab.cli._out import add_out_arguments, prepare_out
+
 
 def add_arguments(parser) -> None:
     """The options of ``kneestab fit``."""
     parser.add_argument("trials", nargs="+", help="leg-press trials (.csv or .c3d)")
     parser.add_argument("--params", help="parameter file with the subject's hinge geometry "
                         "(lo, lu, ko, ku, r) and optional starting values")
-    parser.add_argument("--out", default="out/fit", help="output folder (default out/fit)")
+    add_out_arguments(parser, "out/fit")
     parser.add_argument("--max-iterations", type=int, default=100,
-                        help="bound on the optimiser's evaluations (default 100)")
+                        help="bound on the optimiser's evaluations")
 
 
 def run(args) -> int:
     """Run ``kneestab fit``; returns the exit status."""
     from kneestab import legpress
     from kneestab.data import read_params, read_trial
-    from kneestab.report.legpress import write_report
+    from kneestab.report.legpress import FILES, write_report
 
+    out = prepare_out(args.out, FILES, args.overwrite)
     params = read_params(args.params)[0] if args.params else {}
     names = set(legpress.parameter_info())
     fitted = legpress.fitted_names()
@@ -34,7 +37,7 @@ def run(args) -> int:
     fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
                                 max_iterations=args.max_iterations, verbose=True)
     geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
-    paths = write_report(fit, args.out, geometry)
+    paths = write_report(fit, out, geometry)
     print(fit.table())
     print("report: " + ", ".join(str(p) for p in paths.values()))
     return 0 if fit.converged else 3

@@ -39,6 +39,10 @@ def legpress_figure(fit, title: str | None = None):
     return fig
 
 
+#: the files write_report may write (the CLI's --out check and --overwrite use them)
+FILES = ("parameters.toml", "fit.json", "fit.md", "fit.png")
+
+
 def write_report(fit, out, subject: Mapping | None = None,
                  source: str = "kneestab fit") -> dict:
     """parameters.toml (``subject``'s values with the estimates of fiso_e, vmax_e, pmax_e in

@@ -221,3 +221,23 @@ def test_qualisys_is_analysed_with_its_unnamed_emg_left_out(tmp_path, capsys):
            "group: groups={'1': 'extensor'}, --emg-group 1=extensor)" in lines
     assert sum(x.startswith("warning: EMG ") and "left out" in x for x in lines) == 15
     assert "  EMG 3 (extensor): r = " in stdout
+
+
+def test_fit_demo_and_simulate_check_their_out_first(tmp_path, capsys):
+    sim = tmp_path / "p.csv"
+    args = ("simulate-legpress", "--load", 25, "--out", sim)
+    assert _run(capsys, *args)[0] == 0
+    status, _, stderr = _run(capsys, *args)
+    assert status == 2 and f"--out {sim}: exists; give --overwrite" in stderr
+    assert _run(capsys, *args, "--overwrite")[0] == 0
+    fit_out = tmp_path / "fit"
+    fit_out.mkdir()
+    (fit_out / "fit.json").write_text("{}")               # an earlier run's
+    status, _, stderr = _run(capsys, "fit", sim, "--out", fit_out)
+    assert status == 2 and "holds 1 file(s) of an earlier run (fit.json)" in stderr
+    assert "fitting" not in stderr                          # before any work
+    demo_out = tmp_path / "demo"
+    (demo_out / "compare").mkdir(parents=True)
+    (demo_out / "compare" / "compare.md").write_text("")
+    status, stdout, stderr = _run(capsys, "demo", "--out", demo_out)
+    assert status == 2 and "compare: holds 1 file(s)" in stderr and stdout == ""
