@@ -324,7 +324,7 @@ class Model:
         if bad.any():
             i = int(np.argmax(bad))
             left, right = "[]" if rng["closed"] else "()"
-            raise RangeError(f"X[{i}] = {X[i]!r} m is outside the {self.knee} knee's range "
+            raise RangeError(f"X[{i}] = {float(X[i])!r} m is outside the {self.knee} knee's range "
                              f"{left}{lo:.6g}, {hi:.6g}{right} m ({rng['note']})")
 
     def _check_range_end(self, X: np.ndarray, i: int, what: str) -> None:

@@ -53,7 +53,8 @@ def test_non_finite_activation_and_time(model):
 def test_X_outside_range(model, x):
     XX = X.copy()
     XX[12] = x
-    with pytest.raises(RangeError, match=r"X\[12\] = .* outside the hinge knee's range \(0, 0.86\)"):
+    with pytest.raises(RangeError, match=rf"X\[12\] = {x!r} m is outside the hinge knee's range "
+                       r"\(0, 0.86\)"):
         model.evaluate(XX, V, FG)
 
 
