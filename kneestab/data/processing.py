@@ -121,7 +121,7 @@ def butterworth(kind: str, rate: float, cutoff: float, order) -> np.ndarray:
 def zero_lag(sos, x: np.ndarray, rate: float, cutoff: float, name: str) -> np.ndarray:
     """``sos`` run forward and backward over ``x``, padded by three periods of the cut-off."""
     from scipy.signal import sosfiltfilt
-    minimum = 3 * (2 * len(sos) + 1)
+    minimum = _min_padding(len(sos))
     if x.size <= minimum:
         raise InputError(f"{name} has {x.size} samples; zero-lag filtering of this order needs "
                          f"more than {minimum}")
@@ -460,8 +460,13 @@ def fill_gaps(values, max_gap: int = MAX_GAP_FRAMES) -> tuple[np.ndarray, list[G
     return values, found
 
 
+def _min_padding(sections: int) -> int:
+    """SciPy's sosfiltfilt pads by at least 3 x (2 x sections + 1) samples and needs a signal
+    longer than its padding."""
+    return 3 * (2 * sections + 1)
+
+
 def min_filter_samples(order: int = 4) -> int:
-    """Fewest samples a zero-lag low-pass of ``order`` (:func:`lowpass`) can filter: SciPy's
-    sosfiltfilt pads by 3 x (2 x sections + 1) samples and needs more than that."""
-    sections = (int(order) + 1) // 2
-    return 3 * (2 * sections + 1) + 1
+    """Fewest samples a zero-lag low-pass of ``order`` (:func:`lowpass`; ceil(order / 2)
+    second-order sections) can filter."""
+    return _min_padding((int(order) + 1) // 2) + 1

@@ -287,3 +287,13 @@ def test_mvc_amplitude_and_normalisation(rng):
         mvc_amplitude(mvc, RATE, (2.5, 3.5))
     with pytest.raises(InputError, match="longer than the recording"):
         mvc_amplitude(mvc, RATE, 5.0)
+
+
+@pytest.mark.parametrize("order", [1, 2, 4, 5, 8])
+def test_min_filter_samples_is_the_filters_own_limit(order):
+    """The readers refuse a recording by min_filter_samples: exactly where lowpass stops."""
+    from kneestab.data.processing import min_filter_samples
+    n = min_filter_samples(order)
+    assert np.all(np.isfinite(lowpass(np.ones(n), 100.0, 6.0, order)))
+    with pytest.raises(InputError, match=f"has {n - 1} samples"):
+        lowpass(np.ones(n - 1), 100.0, 6.0, order)
