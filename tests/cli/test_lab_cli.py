@@ -17,7 +17,8 @@ from kneestab.data import read_params, read_trial
 from kneestab.demo import data_dir
 from kneestab.report.samples import read_samples_csv
 from kneestab.studies.compare import compare, trial_cycle
-from tests.data.test_lab_files import LAB_FILES, MASS, _two_plate_c3d
+from tests.data.test_lab_files import MASS, _two_plate_c3d
+from tests.lab_files import LAB_FILES, needs_lab_files
 
 DEMO = data_dir()
 
@@ -188,8 +189,6 @@ def test_help_shows_the_defaults(capsys):
 
 
 # --- the real files ----------------------------------------------------------------------------
-needs_lab_files = pytest.mark.skipif(not LAB_FILES.is_dir(),
-                                     reason=f"the real C3D files are not at {LAB_FILES}")
 
 
 @needs_lab_files

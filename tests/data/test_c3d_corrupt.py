@@ -28,14 +28,13 @@ from kneestab.data import (
 from kneestab.data.c3d_file import load_c3d
 from kneestab.data.c3d_header import _Bytes, _parameters, check_c3d_layout
 from kneestab.errors import TrialError
+from tests.lab_files import LAB_FILES, needs_lab_files
 
 ezc3d = pytest.importorskip("ezc3d")
 
-#: the real files of issue 12 (GPL-3 test data, read in place, never copied into the project)
-REAL = Path(__file__).parents[3] / "shared" / "data" / "c3d"
+#: the real files (GPL-3 test data, read in place, never copied into the project)
 REAL_FILES = ("BTS.c3d", "FP_Type1.c3d", "Optotrak.c3d", "Qualisys.c3d", "Vicon.c3d")
-needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"the real C3D files of issue 12 are "
-                                f"not in {REAL} (../shared/data/c3d beside the repository)")
+
 TRUNCATED = r"the file is truncated \(an interrupted copy or export\?\)"
 
 RATIO = 5          # analog samples per frame: 1 kHz analog, 200 Hz points
@@ -145,10 +144,10 @@ def test_processor_types_byte_order_and_floats():
 
 
 # --- the real files ---------------------------------------------------------------------------
-@needs_real
+@needs_lab_files
 @pytest.mark.parametrize("name", REAL_FILES)
 def test_every_real_file_loads(name):
-    path = REAL / name
+    path = LAB_FILES / name
     if name == "Optotrak.c3d":  # itself short: 29 whole frames of the 1149 its header says
         _refused(path, rf"has 29 of 1149 frames .*{TRUNCATED}")
         return
@@ -158,11 +157,11 @@ def test_every_real_file_loads(name):
     assert n > 1 and data.pts.shape[1] == layout.points and n == layout.n_frames
 
 
-@needs_real
+@needs_lab_files
 @pytest.mark.parametrize("name", REAL_FILES)
 @pytest.mark.parametrize("where", ["header", "parameters", "first frame", "half"])
 def test_truncated_real_files_are_refused(name, where, tmp_path):
-    raw = (REAL / name).read_bytes()
+    raw = (LAB_FILES / name).read_bytes()
     start = _data_start(raw)
     cut = {"header": 300, "parameters": (raw[0] - 1) * 512 + 100, "first frame": start + 100,
            "half": len(raw) // 2}[where]

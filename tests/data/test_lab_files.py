@@ -1,23 +1,22 @@
 """What real labs record: several force platforms, other vertical axes, odd labels, gaps.
 
-The five real C3D files are read from ``../shared/data/c3d/`` (GPL-3 test data of other labs,
-never copied into the project); their tests skip when that folder is absent. The two-plate
+The five real C3D files are read from where ``tests/lab_files.py`` finds them (GPL-3 test data
+of other labs, never copied into the project); their tests skip when they are absent. The two-plate
 file is built here with ezc3d, so its truth is known.
 """
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from kneestab.data import read_trial
 from kneestab.errors import TrialError, TrialWarning
+from tests.lab_files import LAB_FILES, needs_lab_files
 
 ezc3d = pytest.importorskip("ezc3d")
 
-LAB_FILES = Path(__file__).resolve().parents[3] / "shared" / "data" / "c3d"
 MASS, G = 70.0, 9.81
 
 
@@ -138,8 +137,6 @@ def test_short_gaps_are_filled_and_reported_long_ones_named(tmp_path):
 
 
 # --- the real files -------------------------------------------------------------------------
-needs_lab_files = pytest.mark.skipif(not LAB_FILES.is_dir(),
-                                     reason=f"the real C3D files are not at {LAB_FILES}")
 
 #: each file, read with the options it needs: the trial read, or the one-line error it gives
 REAL = [
