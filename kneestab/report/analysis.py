@@ -11,6 +11,14 @@ from kneestab.report.bundle import write_bundle
 from kneestab.report.figures import subplots, trajectory_figure
 from kneestab.report.samples import write_samples_csv
 
+#: the readers' choices (``trial.source.details``) as the report names them
+READ_AS = {"hip": "hip marker", "ankle": "ankle marker", "point_rate": "marker rate (Hz)",
+           "analog_rate": "analog rate (Hz)", "part": "part of the recording",
+           "mass": "body mass from", "vertical": "vertical axis",
+           "horizontal": "horizontal axis", "plane": "sagittal plane", "force": "vertical force",
+           "force_sign": "sign applied to the force", "emg": "EMG channels (muscle=label)",
+           "gaps_filled": "marker gaps filled by spline", "rate": "time base"}
+
 
 def markdown(analysis) -> str:
     """analysis.md: inputs, force consistency, stability per cycle, EMG agreement."""
@@ -25,8 +33,10 @@ def _markdown(d: dict) -> str:
              f"body mass {inp['mass_kg']:g} kg; low-pass {inp['cutoff_markers_hz']:g} Hz "
              f"(markers), {inp['cutoff_force_hz']:g} Hz (force).", ""]
     if inp.get("read_as"):
-        lines += ["Read as: " + "; ".join(f"{k} {v}" for k, v in inp["read_as"].items()
-                                         if v not in ("", None)) + ".", ""]
+        lines += ["How the trial was read:", ""]
+        lines += [f"- {READ_AS.get(k, k)}: {v}" for k, v in inp["read_as"].items()
+                  if v not in ("", None)]
+        lines.append("")
     if d["warnings"]:
         lines += ["## Warnings", ""] + [f"- {w}" for w in d["warnings"]] + [""]
     fc = d["force_consistency"]

@@ -148,15 +148,15 @@ def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None
     bad = {m: g for m, g in groups.items() if g not in ("extensor", "flexor")}
     if bad:
         raise InputError(f"muscle groups must be 'extensor' or 'flexor', got {bad}")
-    emg = {}
-    for muscle, raw in trial.emg.items():
+    for muscle in trial.emg:
         groups.setdefault(muscle, group_of(muscle))
-        if groups[muscle] is None:
-            warnings.append(f"EMG {muscle}: the name says neither extensor nor flexor; left out "
-                            f"(give its group: groups={{{muscle!r}: 'extensor'}}, --emg-group "
-                            f"{muscle}=extensor)")
-        else:
-            emg[muscle] = raw
+    emg = {m: raw for m, raw in trial.emg.items() if groups[m] is not None}
+    nameless = [m for m in trial.emg if groups[m] is None]
+    if nameless:  # one warning for all: a lab's 16 numbered channels are one fact
+        first, say = nameless[0], "names say" if len(nameless) > 1 else "name says"
+        warnings.append(f"EMG {', '.join(nameless)}: the {say} neither extensor nor flexor; "
+                        f"left out (give the group: groups={{{first!r}: 'extensor'}}, "
+                        f"--emg-group {first}=extensor)")
     if emg:
         rate = sampling_rate(trial.t)
         for muscle, raw in emg.items():

@@ -216,9 +216,9 @@ def test_qualisys_is_analysed_with_its_unnamed_emg_left_out(tmp_path, capsys):
                                   "3=extensor", "--out", tmp_path)
     assert status == 0, stderr
     lines = stderr.splitlines()
-    assert "warning: EMG 1: the name says neither extensor nor flexor; left out (give its "\
-           "group: groups={'1': 'extensor'}, --emg-group 1=extensor)" in lines
-    assert sum(x.startswith("warning: EMG ") and "left out" in x for x in lines) == 15
+    assert ("warning: EMG 1, 2, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16: the names say "
+            "neither extensor nor flexor; left out (give the group: groups={'1': 'extensor'}, "
+            "--emg-group 1=extensor)") in lines
     assert "  EMG 3 (extensor): r = " in stdout
 
 

@@ -67,8 +67,8 @@ def test_emg_channels_of_no_muscle_group_are_left_out_with_a_warning(subject):
     emg = {**trial.emg, "1": trial.emg["vastus_lateralis"], "2": trial.emg["biceps_femoris"]}
     a = analyze(replace(trial, emg=emg), model)
     assert {x.muscle for x in a.agreements} == {"vastus_lateralis", "biceps_femoris"}
-    assert any("EMG 1: the name says neither extensor nor flexor; left out (give its group: "
-               "groups={'1': 'extensor'}, --emg-group 1=extensor)" in w for w in a.warnings)
+    assert "EMG 1, 2: the names say neither extensor nor flexor; left out (give the group: "\
+           "groups={'1': 'extensor'}, --emg-group 1=extensor)" in a.warnings
     grouped = analyze(replace(trial, emg=emg), model, groups={"1": "extensor", "2": "flexor"})
     by_name = {x.muscle: x for x in grouped.agreements}
     assert by_name["1"].group == "extensor" and by_name["2"].group == "flexor"
