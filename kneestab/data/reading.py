@@ -33,7 +33,6 @@ from kneestab.errors import InputError, TrialError
 
 _LEG_PRESS_ONLY = ("load_mass", "inclination_deg", "kind")
 
-
 #: read_trial(expect=...): the kinds of trial, and what makes a file one
 KIND_MARKS = {"knee_bend": "a knee-bend trial (CSV: a 'force_z' column; C3D: no LEGPRESS group)",
               "leg_press": "a leg-press trial (CSV: a 'force' column; C3D: a LEGPRESS group)"}
@@ -49,8 +48,9 @@ def read_trial(path, *, expect: str | None = None, **options):
     :func:`read_leg_press_csv`. ``.c3d``: :func:`read_leg_press_c3d` if the file has a
     ``LEGPRESS`` parameter group or ``load_mass=``, ``inclination_deg=`` or ``kind=`` is given,
     else :func:`read_knee_bend_c3d` (``options`` are passed on, e.g. ``hip=``, ``ankle=``,
-    ``force=``, ``emg=``, ``mass=``; the file is read once). ``model=`` checks X against
-    ``model.valid_range`` (:func:`check_range`).
+    ``force=``, ``emg=``, ``mass=``, ``start=``, ``vertical=``; the file is read once). An
+    option the chosen reader lacks is an InputError listing those it takes. ``model=``
+    checks X against ``model.valid_range`` (:func:`check_range`).
     """
     path = Path(path)
     if expect is not None and expect not in KIND_MARKS:
