@@ -107,6 +107,21 @@ class Result(Reported):
         df.attrs["units"] = self.units
         return df
 
+    def plot(self, **kwargs):
+        """The trajectory, geometric functions, activations and Re(lambda) over the cycle
+        (``kneestab.report.trajectory_figure``; keyword arguments are passed on).
+
+        plot() is a convenience for notebooks; the report package is imported only when it
+        is called, so core stays matplotlib-free at import (the layering test allows imports of
+        ``kneestab.report`` inside functions named ``plot`` only).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from kneestab.report.figures import trajectory_figure
+        return trajectory_figure(self, **kwargs)
+
     def summary(self) -> dict:
         """Fractions of the samples stable / feasible / both, activation ranges, max Re lambda."""
         ok = self.stable & self.feasible

@@ -173,6 +173,32 @@ class Comparison(Reported):
                     f"{listing} (the paper: only MCR bi). {best_text}")
         return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
 
+    def plot(self, kind: str = "eigenvalues"):
+        """A figure of the comparison: ``"eigenvalues"`` (Re and Im of lambda over the cycle
+        for each variant, cf. the paper's Fig. 6; ``kneestab.report.eigenvalue_figure``),
+        ``"activations"`` (the minimal Ee, Ef; ``activation_figure``) or ``"regions"``
+        (the stabilising activation regions; ``regions_figure``).
+
+        plot() is a convenience for notebooks; the report package is imported only when it
+        is called, so studies stay matplotlib-free at import (the layering test allows imports of
+        ``kneestab.report`` inside functions named ``plot`` only).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from kneestab.report.compare_figures import (
+            activation_figure,
+            eigenvalue_figure,
+            regions_figure,
+        )
+        figures = {"eigenvalues": eigenvalue_figure, "activations": activation_figure,
+                   "regions": regions_figure}
+        if kind not in figures:
+            raise InputError(f"Comparison.plot draws {', '.join(map(repr, figures))}, not "
+                             f"{kind!r}")
+        return figures[kind](self)
+
     def summary(self) -> dict:
         """The headline and, per variant, the fraction stable and feasible."""
         return {"reproduced": self.headline()["reproduced"], "samples": int(self.X.size),

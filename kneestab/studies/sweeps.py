@@ -223,6 +223,21 @@ class SweepResult(Reported):
         x, good = x[order], good[order]
         return [(float(x[a]), float(x[b])) for a, b in runs(good)]
 
+    def plot(self, title: str | None = None):
+        """A heat map of a 2-D grid or a line plot of a 1-D sweep
+        (``kneestab.report.sweep_map_figure``).
+
+        plot() is a convenience for notebooks; the report package is imported only when it
+        is called, so studies stay matplotlib-free at import (the layering test allows imports of
+        ``kneestab.report`` inside functions named ``plot`` only).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from kneestab.report.sweeps import sweep_map_figure
+        return sweep_map_figure(self, title=title)
+
     def __repr__(self):
         ok = self.ok
         whole = int(self.whole_cycle_stable_and_feasible.sum())

@@ -4,6 +4,13 @@ base (errors, config, _validate, _files, _progress, _protocol) <- kernels <- cor
 <- report <- demo <- cli, with data (measured data) and legpress (identification) beside
 core; no SymPy or derivations at run time; matplotlib only in report/, never pyplot; no
 module imports another's private names or reads another object's private attributes.
+
+One narrow exception (``PLOT_EXCEPTION``): ``Result``, ``Comparison`` and ``SweepResult`` (core
+and studies) have a ``plot()`` method for notebooks that imports ``kneestab.report`` inside the
+method. It is allowed only for imports of ``kneestab.report...`` written inside a function named
+``plot`` in core/ or studies/: the report package is then loaded only when plot() is called, so
+core and studies stay matplotlib-free at import (tests/report/test_notebook.py checks that)
+and nothing else of them may depend on report/.
 """
 from __future__ import annotations
 
@@ -33,6 +40,8 @@ for _deps in ALLOWED.values():          # who may import dynamics/ may import it
     if "dynamics" in _deps:
         _deps.add("dynamics.cvodes")
 ALLOWED["dynamics"].add("dynamics.cvodes")
+#: layers whose functions named ``plot`` may import kneestab.report (module docstring)
+PLOT_EXCEPTION = {"core", "studies"}
 #: reading these private attributes of other objects is the language's or a library's API
 PRIVATE_OK = {"_asdict", "_fields", "_replace", "_make"}
 
@@ -63,20 +72,45 @@ def allowed(source: str, target: str) -> bool:
     return source == "facade" or source == target or target in ALLOWED[source]
 
 
-def imports(path: Path, module: str):
-    """(line, imported module, names) for every import in the file, relative ones resolved."""
+def _enclosing_functions(tree) -> dict[int, str]:
+    """id(import node) -> name of the innermost function it is written in."""
+    inside = {}
+
+    def visit(node, function):
+        for child in ast.iter_child_nodes(node):
+            name = child.name if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)) \
+                else function
+            if isinstance(child, (ast.Import, ast.ImportFrom)) and function is not None:
+                inside[id(child)] = function
+            visit(child, name)
+
+    visit(tree, None)
+    return inside
+
+
+def imports(path: Path, module: str, *, with_function: bool = False):
+    """(line, imported module, names) for every import in the file, relative ones resolved;
+    with ``with_function``, a fourth item: the innermost function the import is in (or None)."""
     tree = ast.parse(path.read_text())
+    inside = _enclosing_functions(tree)
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     for node in ast.walk(tree):
+        extra = (inside.get(id(node)),) if with_function else ()
         if isinstance(node, ast.Import):
             for alias in node.names:
-                yield node.lineno, alias.name, []
+                yield (node.lineno, alias.name, [], *extra)
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
                 anchor = package.split(".")[:len(package.split(".")) - node.level + 1]
                 base = ".".join(anchor + ([base] if base else []))
-            yield node.lineno, base, [a.name for a in node.names]
+            yield (node.lineno, base, [a.name for a in node.names], *extra)
+
+
+def plot_exception(source: str, target: str, function: str | None) -> bool:
+    """The one allowed upward import: kneestab.report inside a core/studies ``plot``."""
+    return (source in PLOT_EXCEPTION and function == "plot"
+            and (target == "kneestab.report" or target.startswith("kneestab.report.")))
 
 
 def submodule(parent: str, name: str, package: Path = PACKAGE) -> bool:
@@ -87,8 +121,10 @@ def submodule(parent: str, name: str, package: Path = PACKAGE) -> bool:
 def violations(package: Path = PACKAGE):
     for module, path in modules(package):
         source = layer_of(module)
-        for line, target, names in imports(path, module):
+        for line, target, names, function in imports(path, module, with_function=True):
             where = f"{path.relative_to(package.parent)}:{line}"
+            if plot_exception(source, target, function):
+                continue
             top = target.split(".")[0]
             if top in ("sympy", "derivations"):
                 yield f"{where}: imports {target} (the runtime never needs SymPy)"
@@ -169,8 +205,17 @@ def test_the_checker_sees_a_violation(tmp_path):
                                 "from kneestab.studies.compare import compare\n"
                                 "from kneestab.core.model import _private\n"
                                 "def f(model):\n    return model._meta\n")
+    (bad / "plots.py").write_text("from kneestab.report import figures\n"
+                                  "def plot(self):\n    from kneestab.report import figures\n"
+                                  "    import matplotlib\n"
+                                  "def draw(self):\n    from kneestab.report.sweeps import s\n")
+    (tmp_path / "kneestab" / "report").mkdir()
+    (tmp_path / "kneestab" / "report" / "__init__.py").write_text("")
+    (tmp_path / "kneestab" / "report" / "figures.py").write_text("")
     package = tmp_path / "kneestab"
     found = "\n".join(violations(package)) + "\n".join(private_attribute_reads(package))
     for what in ("imports sympy", "matplotlib outside", "imports pyplot", "(studies)",
-                 "private name _private", "reads model._meta"):
+                 "private name _private", "reads model._meta", "plots.py:1:", "plots.py:4:",
+                 "plots.py:6:"):
         assert what in found, (what, found)
+    assert "plots.py:3:" not in found, found     # the plot() exception, and only it

@@ -1,8 +1,9 @@
 """Every result object follows one protocol (kneestab._protocol.Reported): ``summary()`` a
 dict, ``to_dict()`` strict JSON, ``to_markdown()`` text, a one-line ``repr`` that never dumps
-an array."""
+an array, and ``_repr_html_`` a small, valid HTML table for notebooks."""
 from __future__ import annotations
 
+import html.parser
 import importlib
 import inspect
 import json
@@ -25,6 +26,39 @@ def _all_classes():
         for _, cls in inspect.getmembers(module, inspect.isclass):
             if cls.__module__ == module.__name__:
                 yield cls
+
+
+#: a result's HTML table stays small (a notebook cell, not a data dump)
+HTML_BYTES = 12_000
+VOID = {"br", "hr", "img", "meta", "col", "wbr"}
+
+
+class _Checker(html.parser.HTMLParser):
+    """Balanced tags and the text of the cells of an HTML fragment."""
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.stack, self.errors, self.text, self.cells = [], [], [], 0
+
+    def handle_starttag(self, tag, attrs):
+        if tag not in VOID:
+            self.stack.append(tag)
+        self.cells += tag in ("td", "th")
+
+    def handle_endtag(self, tag):
+        if not self.stack or self.stack.pop() != tag:
+            self.errors.append(f"unbalanced </{tag}>")
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def check_html(text: str) -> _Checker:
+    checker = _Checker()
+    checker.feed(text)
+    checker.close()
+    assert not checker.errors and not checker.stack, (checker.errors, checker.stack)
+    return checker
 
 
 def test_every_class_with_a_summary_is_reported():
@@ -89,3 +123,42 @@ def test_protocol(results, name):
     assert isinstance(text, str) and text.startswith(("|", "```"))
     shown = repr(obj)
     assert "\n" not in shown and len(shown) < 400 and "array(" not in shown, shown
+
+
+@pytest.mark.parametrize("name", ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet",
+                                  "Simulation", "Response", "SweepResult", "Sensitivity",
+                                  "CycleStudy", "Comparison", "VariantComparison", "Analysis",
+                                  "LegPressFit", "TrialFit", "Kinematics", "ForceConsistency",
+                                  "Agreement", "OptimalActivations"])
+def test_html_repr(results, name):
+    """A small, well-formed table headed by the class name; no array dumps, no raw text."""
+    obj = results[name]
+    text = obj._repr_html_()
+    assert text.startswith("<table") and text.endswith("</table>")
+    assert len(text.encode()) < HTML_BYTES, len(text.encode())
+    checker = check_html(text)
+    content = "".join(checker.text)
+    assert type(obj).__name__ in content and checker.cells >= 4
+    assert "array(" not in content and "[[" not in content
+    assert not any(len(part) > 300 for part in checker.text), "a cell holds a dump"
+
+
+def test_html_repr_escapes_and_bounds():
+    """Text is escaped, the verdict comes first, long lists are counted and many rows cut."""
+    class Dummy(Reported):
+        """Something computed. More words."""
+
+        def summary(self):
+            return {"samples": 3, "verdict": "<script>alert(1)</script> & more",
+                    "curve": list(range(1000)), "range": (0.123456789, 2.0),
+                    "nested": {"a": {"b": 1.5, "c": None}, "flag": True},
+                    **{f"k{i}": float(i) for i in range(80)}}
+
+    text = Dummy()._repr_html_()
+    check_html(text)
+    assert "<script>" not in text and "&lt;script&gt;" in text and "&amp; more" in text
+    body = text.split("<tbody>")[1]
+    assert body.index("verdict") < body.index("samples")
+    assert "1000 items" in text and "[0.1235, 2]" in text
+    assert "nested.a.b" in text and "nested.flag" in text and "Something computed" in text
+    assert "more (see summary())" in text and len(text) < HTML_BYTES
