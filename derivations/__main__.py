@@ -5,8 +5,9 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
                        unit, compiled on first use of that variant
   <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
-  <variant>.json       inputs, outputs, parameters (defaults, units, sources), LaTeX
-  <variant>.tex        the analytical conditions as a LaTeX document
+  <variant>.json       inputs, outputs, parameters (defaults, units, sources), the
+                       analytical conditions as LaTeX (one line, display blocks, mathtext)
+  <variant>.tex        the analytical conditions as a LaTeX document (amsmath only)
   legpress_*.casadi    the leg-press identification model (interpreter only)
   legpress.json        its parameters and kernel outputs
   names.json           the vocabulary the runtime reads: variants, S/B terms, input orders
@@ -82,7 +83,9 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) 
         "coordinate": variant.geometry.coordinate_name,
         "reference_knee_depth": variant.geometry.reference_knee_depth,
         "range": variant.geometry.valid_range,
-        "latex": conds,
+        "latex": conds["latex"],
+        "latex_display": conds["display"],
+        "mathtext": conds["mathtext"],
     }
 
 
@@ -118,7 +121,8 @@ def derive(out: Path) -> dict:
             clock.step(f"{variant.name}: SymPy -> CasADi SX ({fns[1].n_instructions()} "
                        f"instructions per sample, {dynamics.n_instructions()} for Eq. 10)")
             conds = latex.conditions(variant)
-            artefacts[f"{variant.name}.tex"] = latex.document(variant, conds).encode()
+            artefacts[f"{variant.name}.tex"] = latex.document(variant,
+                                                              conds["display"]).encode()
             artefacts[f"{variant.name}.json"] = (json.dumps(
                 metadata(variant, *fns, dynamics, conds), indent=1) + "\n").encode()
             clock.step(f"{variant.name}: LaTeX and metadata")
