@@ -2,7 +2,8 @@
 
 Subcommands: build, params, demo, compare, analyze, fit, simulate-legpress, derive
 (also ``python -m kneestab``). Errors end with a one-line message and exit status 2;
-``--debug`` shows the traceback.
+``--debug`` shows the traceback. Long work shows its progress on stderr (a bar on a
+terminal, one line per step elsewhere); ``--quiet`` silences it.
 """
 from __future__ import annotations
 
@@ -10,7 +11,17 @@ import argparse
 import sys
 import warnings
 
-from kneestab.cli import analyze, build, compare, demo, derive, fit, params, simulate_legpress
+from kneestab.cli import (
+    _bar,
+    analyze,
+    build,
+    compare,
+    demo,
+    derive,
+    fit,
+    params,
+    simulate_legpress,
+)
 from kneestab.errors import KneestabError
 
 #: (name, module with add_arguments and run, help in the list, description in its --help)
@@ -18,7 +29,8 @@ SUBCOMMANDS = (
     ("build", build, "compile every variant's kernels and dynamics (once, into the cache)",
      None),
     ("params", params, "table of parameters, defaults, units, sources", None),
-    ("compare", compare, "the four variants of the paper and why they fail", None),
+    ("compare", compare, "the four variants of the paper and why they fail (about 11 min "
+     "on 2 cores; 1 min with --no-optimum)", None),
     ("demo", demo, "the whole method on the shipped synthetic subject: fit -> analyze -> "
      "compare", None),
     ("analyze", analyze, "stability and EMG agreement of a measured knee-bend trial",
@@ -39,6 +51,8 @@ SUBCOMMANDS = (
 )
 
 DEBUG_HELP = "show the traceback on errors"
+QUIET_HELP = ("no progress and no notes on stderr (warnings and errors are still shown); "
+              "the results on stdout are unchanged")
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -54,17 +68,20 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The whole command line: ``--debug`` (before or after the subcommand) and one
-    subparser per entry of SUBCOMMANDS, its options added by its module."""
+    """The whole command line: ``--debug`` and ``--quiet`` (before or after the subcommand)
+    and one subparser per entry of SUBCOMMANDS, its options added by its module."""
     parser = argparse.ArgumentParser(prog="kneestab", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     from kneestab.config import VERSION
     parser.add_argument("--version", action="version", version=f"kneestab {VERSION}")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
-    # the same flag after the subcommand; SUPPRESS keeps one given before it
+    parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    # the same flags after the subcommand; SUPPRESS keeps one given before it
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help=DEBUG_HELP)
+    common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                        help=QUIET_HELP)
     sub = parser.add_subparsers(dest="command", required=True)
     for name, module, help_text, description in SUBCOMMANDS:
         command = sub.add_parser(name, parents=[common], help=help_text,
@@ -79,6 +96,7 @@ def main(argv=None) -> int:
     OSError end in one line ``kneestab: error: ...`` and exit status 2 (with --debug: the
     traceback)."""
     args = build_parser().parse_args(argv)
+    _bar.QUIET = args.quiet
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
@@ -93,4 +111,4 @@ def main(argv=None) -> int:
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """Python warnings (a trial repaired, a fit that did not converge, ...) as the one line
     ``warning: ...`` on stderr, like every other warning of the command line."""
-    print(f"warning: {message}", file=sys.stderr)
+    _bar.write(f"warning: {message}")

@@ -7,12 +7,15 @@ or the default sinusoidal knee bend.
 """
 from __future__ import annotations
 
-import sys
-
-from kneestab._progress import print_progress
+from kneestab.cli._bar import Progress, note
 from kneestab.cli._out import add_out_arguments, prepare_out
 
-LABEL = "compare: variant studies"
+LABEL = "compare"
+#: measured on the project's 2-core machine with the defaults (600 samples, all four
+#: variants): 11.3 min in all, 10.4 min of it the Floquet optima (README)
+NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on a 2-core machine at "
+                   "600 samples: 36 s for HJ bi, 52 s HJ mono, 2 min MCR mono, 7 min MCR "
+                   "bi, 10 of the comparison's 11 min; without it about 1 min)")
 #: the columns of --trajectory, with their units
 TRAJECTORY_COLUMNS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
 
@@ -46,14 +49,7 @@ def add_arguments(parser) -> None:
     study = parser.add_argument_group("study")
     study.add_argument("--no-dynamics", action="store_true",
                        help="skip the Floquet multipliers and perturbation responses")
-    study.add_argument("--no-optimum", action="store_true",
-                       help="skip the optimal co-activation (IPOPT, about 10-20 s per variant)")
-
-
-def progress(done: int, total: int, message: str) -> None:
-    """The study's progress as one line of stderr, rewritten in place:
-    ``compare: variant studies 3/8 (38%)`` (each step's ``message`` goes to the log)."""
-    print_progress(done, total, LABEL)
+    study.add_argument("--no-optimum", action="store_true", help=NO_OPTIMUM_HELP)
 
 
 def run(args) -> int:
@@ -70,16 +66,18 @@ def run(args) -> int:
     params = _params(args.params, args.knee, args.flexor)
     options = {"dynamics": not args.no_dynamics, "optimum": not args.no_optimum,
                "knee": args.knee, "flexor": args.flexor, "params": params,
-               "progress": progress}
+               "progress": None}
     if args.trial:
         t, X, V, FG, mass, how = trial_cycle(args, params)
-        print(f"compare: {how}", file=sys.stderr)
+        note(f"compare: {how}")
         options["params"] = {**params, "m": mass}   # the trial's, by analyze's precedence
-        comparison = compare(t, X, V, FG, **options)
-    elif args.trajectory:
-        comparison = compare(*read_trajectory(args.trajectory), **options)
-    else:
-        comparison = compare(samples=args.samples, **options)
+    with Progress(LABEL) as options["progress"]:
+        if args.trial:
+            comparison = compare(t, X, V, FG, **options)
+        elif args.trajectory:
+            comparison = compare(*read_trajectory(args.trajectory), **options)
+        else:
+            comparison = compare(samples=args.samples, **options)
     paths = write_report(comparison, out)
     print(comparison.headline()["statement"])
     for v in comparison.variants:
@@ -104,8 +102,8 @@ def _params(path, knee, flexor) -> dict:
                           if knee in (None, k[0]) and flexor in (None, k[1])))
     unused = sorted(k for k in params if k not in known)
     if unused:
-        print(f"note: {path}: parameters not used by the variants compared: "
-              f"{', '.join(unused)}", file=sys.stderr)
+        note(f"note: {path}: parameters not used by the variants compared: "
+             f"{', '.join(unused)}")
     return {k: v for k, v in params.items() if k in known}
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from kneestab.cli._bar import Progress
 from kneestab.cli._out import add_out_arguments, prepare_out
 
 
@@ -15,11 +16,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--data-dir", action="store_true",
                         help="print the folder of the shipped demo subject's files (trials in "
                         "CSV and C3D, MVC recordings, subject.toml) and exit")
-
-
-def say(done: int, total: int, message: str) -> None:
-    """The demo's progress: each message on its own line of stdout."""
-    print(message, flush=True)
 
 
 def run(args) -> int:
@@ -34,7 +30,10 @@ def run(args) -> int:
                           ("compare", compare.FILES)):
         prepare_out(Path(args.out) / folder, files, args.overwrite)
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
-    demo.run(args.out, samples=args.samples, progress=say)
+    with Progress("demo") as progress:
+        results = demo.run(args.out, samples=args.samples, progress=progress)
+    for line in demo.narrative(results):
+        print(line, flush=True)
     print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "
           f"{Path(args.out) / 'compare'}")
     return 0

@@ -2,8 +2,7 @@
 trials (exit status 3 if the fit did not converge)."""
 from __future__ import annotations
 
-import sys
-
+from kneestab.cli._bar import Progress
 from kneestab.cli._out import add_out_arguments, prepare_out
 
 
@@ -32,10 +31,9 @@ def run(args) -> int:
              and k not in ("load_mass", "inclination", "initial_activation")}
     # a knee-bend file is refused by its kind, before it is read, naming the file
     trials = [read_trial(path, expect="leg_press") for path in args.trials]
-    print(f"fitting {', '.join(fitted)} to {len(trials)} trial(s) ...", file=sys.stderr,
-          flush=True)
-    fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
-                                max_iterations=args.max_iterations, verbose=True)
+    with Progress(f"fit: {', '.join(fitted)}") as progress:
+        fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
+                                    max_iterations=args.max_iterations, progress=progress)
     geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
     paths = write_report(fit, out, geometry)
     print(fit.table())

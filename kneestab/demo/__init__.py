@@ -12,7 +12,13 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from kneestab._progress import ProgressFn, report
+from kneestab._progress import ProgressFn, Steps, checked
+
+#: measured cost in seconds of the demo's own steps (2-core machine; the fit and the analysis
+#: with their reports; the comparison's report without the dynamics' figures, a lower
+#: bound), the progress weights; the comparison's are its own
+#: (``kneestab.studies.compare.cost``)
+COST = {"fit": 4.8, "analyze": 3.9, "report": 7.2}
 
 
 def data_dir() -> Path:
@@ -23,11 +29,9 @@ def data_dir() -> Path:
 def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
     """fit -> analyze -> compare on the shipped subject; reports into ``out``.
 
-    ``progress(done, total, message)`` hears of each step (``total`` 3) and its results, one
-    line of text per ``message``."""
-    def say(done: int, message: str) -> None:
-        report(progress, done, 3, message)
-
+    ``progress(done, total, message)`` hears of each step, those of the comparison named as
+    :func:`kneestab.studies.compare.compare` names them, weighted by their measured cost.
+    Returns ``{"fit", "analysis", "comparison"}``; :func:`narrative` says what they found."""
     from kneestab import legpress
     from kneestab.core import Model
     from kneestab.data import read_emg_csv, read_trial
@@ -36,22 +40,24 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
     from kneestab.demo.subject import ANALYSIS_VARIANT, LEG_PRESS
     from kneestab.report import write_analysis_report, write_comparison_report, write_fit_report
     from kneestab.studies.analysis import analyze
-    from kneestab.studies.compare import compare
+    from kneestab.studies.compare import compare, cost
 
     data, out = data_dir(), Path(out)
     subject, _ = read_params(data / "subject.toml")
     geometry = {k: v for k, v in subject.items() if k != "m"}
 
-    say(0, "1/3 fit: leg-press identification of fiso_e, vmax_e, pmax_e, activation rate")
+    plan = Steps(checked(progress), [("fit", COST["fit"]), ("analyze", COST["analyze"]),
+                                     ("compare", cost()),
+                                     ("report", COST["report"])])
+    plan.start("fit", "1/3 fit: leg-press identification")
     trials = [read_trial(data / f"{name}.csv") for name, *_ in LEG_PRESS]
     start = {k: 0.6 * v["default"] for k, v in legpress.parameter_info().items()
              if k in legpress.fitted_names()}  # 40 % off, to show it converges
     fit = legpress.fit_legpress(trials, start=start, fixed=geometry)
-    say(1, fit.table())
     fitted_file = write_fit_report(fit, out / "fit", subject,
                                         "kneestab demo fit")["parameters"]
 
-    say(1, "2/3 analyze: the knee-bend trial with the fitted muscle parameters")
+    plan.start("analyze", "2/3 analyze: the knee-bend trial")
     params, _ = read_params(fitted_file)
     # the leg press's hinge geometry and activation rate are not parameters of MCR-bi
     model = Model(*ANALYSIS_VARIANT)
@@ -63,23 +69,30 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
         mvc[muscle] = mvc_amplitude(rec.emg[muscle], rec.rate, 1.0, t0=float(rec.t[0]))
     analysis = analyze(bends, model, mvc=mvc)
     write_analysis_report(analysis, out / "analyze")
-    s = analysis.result.summary()
-    say(2, f"   {model!r}: stable and feasible {s['fraction_stable_and_feasible']:.0%} of "
-             f"the trial, {len(analysis.cycles)} cycles; " + "; ".join(
-                 f"EMG {a.muscle}: {a}"
-                 for a in analysis.agreements))
-    for w in analysis.warnings:
-        say(2, f"   warning: {w}")
-
-    say(2, "3/3 compare: the four variants on the default knee bend, with the fitted "
-             "muscle parameters")
     muscles = {k: v for k, v in params.items() if k in ("m", "fiso_e", "vmax_e", "pmax_e")}
     comparison = compare(samples=samples, params=muscles,
-                         progress=lambda i, n, _: say(2, f"   variant study {i}/{n}"))
+                         progress=plan.within("compare", "3/3 compare: "))
+    plan.start("report", "3/3 compare: writing the report")
     write_comparison_report(comparison, out / "compare")
-    say(3, "   " + comparison.headline()["statement"])
+    plan.finish("demo done")
+    return {"fit": fit, "analysis": analysis, "comparison": comparison}
+
+
+def narrative(results: dict) -> list[str]:
+    """What :func:`run` found, one line of text per entry (the fit's table one entry)."""
+    fit, analysis, comparison = results["fit"], results["analysis"], results["comparison"]
+    s = analysis.result.summary()
+    lines = ["1/3 fit: leg-press identification of fiso_e, vmax_e, pmax_e, activation rate",
+             fit.table(),
+             "2/3 analyze: the knee-bend trial with the fitted muscle parameters",
+             f"   {analysis.model!r}: stable and feasible "
+             f"{s['fraction_stable_and_feasible']:.0%} of the trial, {len(analysis.cycles)} "
+             "cycles; " + "; ".join(f"EMG {a.muscle}: {a}" for a in analysis.agreements)]
+    lines += [f"   warning: {w}" for w in analysis.warnings]
+    lines += ["3/3 compare: the four variants on the default knee bend, with the fitted "
+              "muscle parameters", "   " + comparison.headline()["statement"]]
     for v in comparison.variants:
         flo = v.cycle.floquet if v.cycle else None
-        say(3, f"   {v.label:9s} stable and feasible {v.ok.mean():5.1%}; Floquet spectral "
-                 f"radius {flo.spectral_radius if flo else float('nan'):.3g}")
-    return {"fit": fit, "analysis": analysis, "comparison": comparison}
+        lines.append(f"   {v.label:9s} stable and feasible {v.ok.mean():5.1%}; Floquet "
+                     f"spectral radius {flo.spectral_radius if flo else float('nan'):.3g}")
+    return lines

@@ -16,6 +16,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from kneestab._progress import Steps, checked
 from kneestab._validate import finite
 from kneestab.data import KINDS, LegPressTrial
 from kneestab.dynamics import cvodes
@@ -282,7 +283,7 @@ class _Transform:
 def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = None,
                  fixed: Mapping | None = None, noise=None, max_iterations: int = 100,
                  confidence: float = CONFIDENCE, tolerance: float = 1e-10,
-                 verbose: bool = False) -> LegPressFit:
+                 verbose: bool = False, progress=None) -> LegPressFit:
     """Fit ``fiso_e, vmax_e, pmax_e, activation_rate`` to 1-8 leg-press trials at once.
 
     ``trials``: ``LegPressTrial`` (concentric pushes against one or several loads, each
@@ -303,11 +304,14 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
     ``InputError``/``RangeError`` (a concentric trial's load_mass more than
     ``LOAD_TOLERANCE`` off the load its force and leg extension imply, e.g. a load in N, among
     them), impossible parameters ``ParameterError``, a start that cannot be simulated
-    ``IntegrationError``.
+    ``IntegrationError``. ``progress(done, total, message)`` hears of the fit's start, of
+    each iteration (a Jacobian, as a detail: their number is not known up front) and of its
+    end.
     """
     from scipy.optimize import least_squares
     from scipy.stats import t as student_t
 
+    plan = Steps(checked(progress), [("fit", 1)])
     clock = _time.perf_counter()
     names = fitted_names()
     fixed = dict(fixed or {})
@@ -384,7 +388,13 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
     def residuals(u):
         return (simulate(u) - measured) * weights
 
+    iteration = plan.start("fit", f"leg-press fit of {len(trials)} trial(s)", advance=False)
+    jacobians = [0]
+
     def jacobian(u):
+        jacobians[0] += 1
+        if iteration is not None:
+            iteration(jacobians[0], max_iterations, f"iteration {jacobians[0]}")
         try:
             _, J = problem.simulate_with_jacobian(tf.z(u))
         except RuntimeError as exc:
@@ -403,6 +413,7 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
         z = tf.z(sol.x)
         y, Jz = problem.simulate_with_jacobian(z)
     except (IntegrationError, RuntimeError) as exc:
+        plan.finish("leg-press fit failed")
         return _failed(values, theta0, names, str(exc).splitlines()[-1], clock, sd,
                        sd_given is None, confidence, measured)
     theta = z[:len(names)]
@@ -468,6 +479,7 @@ def fit_legpress(trials: Sequence[LegPressTrial], *, start: Mapping | None = Non
         warnings.warn(f"leg-press fit: not identifiable from these trials: "
                       f"{', '.join(fit.not_identifiable)} (see LegPressFit.notes)",
                       LegPressFitWarning, stacklevel=2)
+    plan.finish("leg-press fit done")
     return fit
 
 

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from kneestab.report import style
 from kneestab.report.bundle import write_bundle
-from kneestab.report.figures import subplots, trajectory_figure
+from kneestab.report.figures import activation_axes, plot_activation, subplots, trajectory_figure
 from kneestab.report.samples import write_samples_csv
+from kneestab.report.style import styled
 
 #: the readers' choices (``trial.source.details``) as the report names them
 READ_AS = {"hip": "hip marker", "ankle": "ankle marker", "point_rate": "marker rate (Hz)",
@@ -75,34 +77,39 @@ def _markdown(d: dict) -> str:
     return "\n".join(lines)
 
 
+@styled
 def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
-    """Predicted activations and normalised EMG over the trial, one panel per group."""
-    fig, axes = subplots(2, 1, figsize=(10, 6), sharex=True)
+    """Predicted activations and normalised EMG over the trial, one panel per group, on the
+    activations' range [0, 1] (values beyond 1, e.g. EMG above the MVC, marked on the top
+    edge with their maximum in the legend)."""
+    fig, axes = subplots(2, 1, figsize=(style.DOUBLE, 4.2), sharex=True)
     t = result.t
     for ax, group, name in ((axes[0], "extensor", "Ee"), (axes[1], "flexor", "Ef")):
         pred = getattr(result, name)
-        ax.plot(t, np.where(result.feasible, pred, np.nan), "k-", lw=1.5,
-                label=f"predicted {name} (minimal, feasible)")
-        for a in agreements:
-            if a.group == group:
-                ax.plot(t, percent_mvc[a.muscle] / 100, lw=1,
-                        label=f"EMG {a.muscle}: {a}")
-        ax.set_ylabel(f"{group} activation (1 = 100 % MVC)")
-        ax.legend(fontsize=8, loc="upper right")
+        activation_axes(ax, f"{group} activation (1)")
+        plot_activation(ax, t, np.where(result.feasible, pred, np.nan), color="k", lw=1.4,
+                        label=f"predicted {name} (minimal, feasible)")
+        for a, colour in zip((a for a in agreements if a.group == group), style.CYCLE):
+            plot_activation(ax, t, percent_mvc[a.muscle] / 100, color=colour, lw=0.8,
+                            label=f"EMG {a.muscle} (1 = 100 % MVC): {a}")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     axes[1].set_xlabel("t (s)")
     fig.suptitle(title or "Predicted activation vs normalised EMG")
     return fig
 
 
+@styled
 def consistency_figure(kin, title: str | None = None):
     """Measured FG against m (Xddot + g) from the markers (the consistency check)."""
-    fig, ax = subplots(figsize=(9, 3.5))
-    ax.plot(kin.t, kin.FG, lw=1, label="FG measured (filtered)")
-    ax.plot(kin.t, kin.FG_model, lw=1, label="m (Ẍ + g) from the markers")
+    fig, ax = subplots(figsize=(style.DOUBLE, 2.4))
+    ax.plot(kin.t, kin.FG, color=style.MEASURED, lw=1, label="FG measured (filtered)")
+    ax.plot(kin.t, kin.FG_model, color=style.CYCLE[0], lw=1, label="m (Ẍ + g) from the markers")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("vertical force (N)")
-    ax.legend(fontsize=8)
-    ax.set_title(title or f"Force consistency: {kin.consistency.message}", fontsize=9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
+    c = kin.consistency
+    ax.set_title(title or (f"Force consistency: {'INCONSISTENT' if c.flagged else 'consistent'}"
+                           f", RMS {c.rms:.3g} N, r = {c.correlation:.3f}"))
     return fig
 
 

@@ -7,35 +7,40 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from kneestab.data import write_params
+from kneestab.legpress import parameter_info
+from kneestab.report import style
 from kneestab.report.bundle import write_bundle
 from kneestab.report.figures import subplots
+from kneestab.report.style import styled
 
 
+@styled
 def legpress_figure(fit, title: str | None = None):
     """Measured vs simulated force and leg extension per trial (one row per trial)."""
     n = max(len(fit.trials), 1)
-    fig, axes = subplots(n, 2, figsize=(11, 2.4 * n + 0.8), squeeze=False)
+    fig, axes = subplots(n, 2, figsize=(style.DOUBLE, 1.7 * n + 1.1), squeeze=False)
     for row, tr in zip(axes, fit.trials):
         ax = row[0]
-        ax.plot(tr.t, tr.F, ".", ms=2, color="0.55", label="measured")
-        ax.plot(tr.t, tr.F_sim, "-", color="tab:red", lw=1.4, label="model")
+        ax.plot(tr.t, tr.F, ".", ms=1.5, color=style.MEASURED, label="measured")
+        ax.plot(tr.t, tr.F_sim, "-", color=style.CYCLE[0], lw=1.2, label="model")
         ax.set_ylabel("F (N)")
-        ax.set_title(f"{tr.name}: force, rms {tr.rms_F:.3g} N, R² {tr.r2_F:.4f}", fontsize=9)
-        ax.legend(loc="lower right", fontsize=8)
+        ax.set_title(f"{tr.name}: F, rms {tr.rms_F:.3g} N, R² {tr.r2_F:.4f}")
         ax = row[1]
-        ax.plot(tr.t, tr.X, ".", ms=2, color="0.55", label="measured")
-        ax.plot(tr.t, tr.X_sim, "-", color="tab:blue", lw=1.4,
+        ax.plot(tr.t, tr.X, ".", ms=1.5, color=style.MEASURED)
+        ax.plot(tr.t, tr.X_sim, "-", color=style.CYCLE[0], lw=1.2,
                 label="model" if tr.kind == "concentric" else "held (not fitted)")
         ax.set_ylabel("X (m)")
         quality = (f"rms {tr.rms_X * 1000:.3g} mm, R² {tr.r2_X:.4f}"
                    if tr.kind == "concentric" else "isometric")
-        ax.set_title(f"{tr.name}: leg extension, {quality}", fontsize=9)
-        ax.legend(loc="lower right", fontsize=8)
-    for ax in axes[-1]:
+        ax.set_title(f"{tr.name}: X, {quality}")
+    for ax in axes.ravel():
         ax.set_xlabel("t (s)")
-    est = ", ".join(f"{k} = {v:.5g}" for k, v in fit.params.items())
-    fig.suptitle(title or (f"leg-press fit ({'converged' if fit.converged else 'NOT converged'}"
-                           f"): {est}"), fontsize=10)
+    style.figure_legend(fig)
+    info = parameter_info()
+    est = ", ".join(f"{k} = {v:.5g} {info[k]['unit'] if k in info else ''}".rstrip()
+                    for k, v in fit.params.items())
+    fig.suptitle(title or (f"Leg-press fit ({'converged' if fit.converged else 'NOT converged'}"
+                           f")\n{est}"))
     return fig
 
 

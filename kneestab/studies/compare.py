@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kneestab._progress import report
+from kneestab._progress import Steps, checked
 from kneestab._protocol import Reported
 from kneestab.core import Model, cycle_duration, extensor_for_flexor, finite_range, knee_bend, runs
 from kneestab.data.processing import (
@@ -39,6 +39,10 @@ REASONS = {
     "other": "other",
 }
 
+#: measured cost in seconds of the steps of :func:`compare` per variant (``kneestab compare``,
+#: default knee bend, 600 samples, 2-core machine: 11.3 min in all, 10.4 of them the Floquet
+#: optima; the cycle study's: ``cycle.COST``), the progress weights
+COST = {"evaluate": 0.2, "sweeps": 0.2, "sensitivities": 0.3, "checks": 0.1}
 
 @dataclass(repr=False)
 class VariantComparison(Reported):
@@ -283,9 +287,14 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     and its recovery from perturbations (``kneestab.studies.cycle.study``; needs ``t``), and the
     parameter sensitivities of max Re lambda (``kneestab.studies.sensitivity``); with ``optimum``
     also the effort of the minimal solution, the frozen-time and the Floquet optimum
-    (``kneestab.studies.optimal``, IPOPT; about 10-20 s per variant) and the Floquet optimum's
+    (``kneestab.studies.optimal``, IPOPT; measured at 600 samples on 2 cores: 36 s for HJ bi
+    to 7 min for MCR bi, 90 % of the comparison's 11 min) and the Floquet optimum's
     perturbation responses.
-    ``progress(done, total, message)`` is told about the sweeps and the dynamics, per variant.
+    ``progress(done, total, message)`` hears of every step, naming the variant and the step
+    (``"MCR bi (4/4): Floquet optimum (IPOPT)"``), ``total`` known up front and the steps
+    weighted by their measured cost (:data:`COST`, ``cycle.COST``, ``optimal.COST``), so
+    that ``done / total`` estimates the fraction of the time spent; IPOPT's iterations are
+    details of their step (the same ``done``).
     """
     chosen = [k for k in PAPER_VARIANTS if knee in (None, k[0]) and flexor in (None, k[1])]
     if not chosen:
@@ -313,27 +322,43 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
 
     variants = [run(key) for key in chosen]
     for v in variants:
+def steps(names, *, sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
+          checks: int = 2) -> list[tuple[str, float]]:
+    """The steps of :func:`compare` of the variants ``names`` (labels) and their measured
+    cost in seconds (:data:`COST` and the cycle study's), in the order run."""
+    from kneestab.studies import cycle
+    out = [("evaluate", COST["evaluate"] * len(names))]
+    variant = {label: f"{k}_{f}" for (k, f), label in LABELS.items()}
+    for name in names:
+        out += [(f"{name} sweeps", COST["sweeps"])] if sweeps else []
+        out += [(f"{name} cycle", sum(w for _, w in cycle.steps(optimum, variant[name]))),
+                (f"{name} sensitivities", COST["sensitivities"])] if dynamics else []
+    out += [("checks", COST["checks"] * checks)] if sweeps and checks else []
+    return out
+
+
+def cost(*, sweeps: bool = True, dynamics: bool = True, optimum: bool = True) -> float:
+    """The measured time in seconds of :func:`compare` of the four variants (its progress
+    weight in a larger job)."""
+    return sum(w for _, w in steps([LABELS[k] for k in PAPER_VARIANTS], sweeps=sweeps,
+                                   dynamics=dynamics, optimum=optimum))
+
+
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
-    from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
-    steps = len(variants) * (int(sweeps) + int(dynamics))
-    done = 0
-    for v in variants:
+    for i, v in enumerate(variants, 1):
+        which = f"{v.label} ({i}/{len(variants)})"
         if sweeps:
             v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
                         "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
                         **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
-            done += 1
-            report(progress, done, steps, f"{v.label}: sweeps")
         if dynamics:
-            from kneestab.studies import cycle
-            from kneestab.studies.sensitivity import stability_sensitivities
-            v.cycle = cycle.study(v.model, v.result, optimum=optimum)
+            v.cycle = cycle.study(v.model, v.result, optimum=optimum,
+                                  progress=plan.within(f"{v.label} cycle", f"{which}: "))
+            plan.start(f"{v.label} sensitivities", f"{which}: sensitivities of max Re lambda")
             v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
-            done += 1
-            report(progress, done, steps, f"{v.label}: Floquet, perturbations"
-                   + (", optimum" if optimum else "") + ", sensitivities")
     checks = [run(key) for key in geometric]
-    if sweeps:  # how much the biarticular result depends on the hip:knee moment-arm ratio
+    if sweeps and checks:  # how much the biarticular result depends on the hip:knee ratio
+        plan.start("checks", "geometric biarticular path: hip:knee ratio sweep")
         for v in checks:
             v.sweeps = {"hip_knee_ratio": sw.sweep(v.model, {"hip_knee_ratio":
                                                             np.linspace(1.0, 3.0, 9)}, X, V, FG)}
@@ -354,10 +379,19 @@ class TrialCycle(NamedTuple):
 
 def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS,
                 cutoff_force: float = CUTOFF_FORCE, g: float = 9.81) -> TrialCycle:
+    from kneestab.studies import cycle
+    from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
+    from kneestab.studies.sensitivity import stability_sensitivities
+    names = [LABELS[k] for k in chosen]
+    plan = Steps(checked(progress), steps(names, sweeps=sweeps, dynamics=dynamics,
+                                          optimum=optimum, checks=len(geometric)))
+
     """The cycle of ``trial`` to compare: processed as the trial analysis does
     (:func:`~kneestab.data.processing.knee_bend_kinematics`, cycles between deepest points),
     then ``cycle`` - a number (1, 2, ...) or "median", the cycle of median duration: a
     typical bend that the subject really made, where a mean cycle would average bends of
+    plan.start("evaluate", "minimal activations and eigenvalues of "
+               + ", ".join(names) + "; co-activation")
     different durations into one no bend followed."""
     kin = knee_bend_kinematics(trial, cutoff_markers, cutoff_force, g=g)
     cycles = detect_cycles(kin.t, kin.X)
@@ -366,6 +400,8 @@ def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS
                            "comparison needs one")
     durations = [float(kin.t[b] - kin.t[a]) for a, b in cycles]
     if cycle == "median":
+            plan.start(f"{v.label} sweeps", f"{which}: sweeps (force-length, plateau, "
+                       "uncertain parameters)")
         k = int(np.argsort(durations)[(len(cycles) - 1) // 2])
         why = "the cycle of median duration"
     else:
@@ -384,3 +420,4 @@ def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS
             f"({mass_from})")
     sl = slice(a, b)            # one cycle without its end point
     return TrialCycle(kin.t[sl] - kin.t[a], kin.X[sl], kin.V[sl], kin.FG[sl], kin.mass, text)
+    plan.finish("done")

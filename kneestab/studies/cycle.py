@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneestab._progress import ProgressFn, Steps
 from kneestab._protocol import Reported
 from kneestab.core import activation_region, extensor_for_flexor
 from kneestab.dynamics import (
@@ -33,6 +34,26 @@ from kneestab.errors import InputError, KneestabError
 DEFAULT_PERTURBATIONS = (Perturbation("X", 0.0005, phase=0.25),
                          Perturbation("V", 0.005, phase=0.5),
                          Perturbation("impulse", 0.5, phase=0.0, width=0.01))
+
+#: measured cost in seconds of the steps of :func:`study` per knee (``kneestab compare``,
+#: default knee bend, 600 samples, 2-core machine; the optimum's: ``optimal.effort_steps``),
+#: the progress weights
+COST = {"hinge": {"region": 0.1, "floquet": 0.3, "perturbations": 8.5,
+                  "optimum perturbations": 0.8},
+        "mcr": {"region": 0.1, "floquet": 0.9, "perturbations": 15.0,
+                "optimum perturbations": 5.6}}
+
+
+def steps(optimum: bool = True, variant: str = "mcr_bi") -> list[tuple[str, float]]:
+    """The steps of :func:`study` of ``variant`` (``"hinge_mono"``) and their measured cost
+    (s), in the order run."""
+    from kneestab.studies.optimal import effort_steps
+    cost = COST.get(variant.split("_")[0], COST["mcr"])
+    out = [(n, cost[n]) for n in ("region", "floquet", "perturbations")]
+    if optimum:
+        out += [("optimum", sum(c for _, c in effort_steps(variant))),
+                ("optimum perturbations", cost["optimum perturbations"])]
+    return out
 
 
 @dataclass(frozen=True)
@@ -106,43 +127,54 @@ class CycleStudy(Reported):
 
 
 def study(model, res, perturbations=DEFAULT_PERTURBATIONS, *, cycles: int = 6,
-          optimum: bool = True) -> CycleStudy:
+          optimum: bool = True, progress: ProgressFn | None = None) -> CycleStudy:
     """Region, course, Floquet multipliers and perturbation responses of ``res`` (a
     ``Result`` of ``model.evaluate`` on one periodic cycle with ``t``); with ``optimum`` also
     the effort comparison of the minimal solution, the frozen-time and the Floquet optimum
-    (``kneestab.studies.optimal``) and the perturbation responses of the Floquet optimum."""
+    (``kneestab.studies.optimal``) and the perturbation responses of the Floquet optimum.
+    ``progress(done, total, message)`` hears of each step (:func:`steps`, weighted by its
+    measured cost; ``total`` their sum in tenths of a second)."""
     if res.t is None:
         raise InputError("the cycle study needs the trajectory's time t")
+    plan = Steps(progress, steps(optimum, f"{model.knee}_{model.flexor}"))
+    plan.start("region", "activation region")
     region = activation_region(res)
     out = CycleStudy(float(region.exists.mean()), float("nan"))
     try:
         course = reproducing_course(res)
     except InputError as exc:
         out.errors["course"] = str(exc)
+        plan.finish("cycle study done (no valid activation course)")
         return out
     out.course = course
     frozen = model.evaluate(res.X, res.V, res.FG, Ee=course.Ee, Ef=course.Ef, t=res.t)
     out.frozen_stable_fraction = float(frozen.stable.mean())
     x0 = (res.X[0], res.V[0])
+    plan.start("floquet", "Floquet multipliers of the minimal course")
     try:
         out.floquet = cycle_floquet(model, res.t, course.Ee, course.Ef, x0)
     except KneestabError as exc:
         out.errors["floquet"] = str(exc)
     # perturb the periodic orbit itself where there is one (it starts a hair off x0)
     start = out.floquet.start if out.floquet is not None else x0
+    plan.start("perturbations", f"{len(perturbations)} perturbations of the minimal course")
     out.responses = _responses(model, res.t, course.Ee, course.Ef, start, perturbations,
                                cycles, out.errors, "")
     if optimum:
         from kneestab.studies.optimal import effort_comparison
         try:
-            out.efforts = effort_comparison(model, res.t, res.X, res.V, res.FG)
+            out.efforts = effort_comparison(model, res.t, res.X, res.V, res.FG,
+                                            progress=plan.within("optimum"))
         except KneestabError as exc:
             out.errors["optimum"] = str(exc)
         best = out.floquet_optimum
         if best is not None:
+            plan.start("optimum perturbations",
+                       f"{len(perturbations)} perturbations of the Floquet optimum")
             out.optimal_responses = _responses(model, res.t, best.Ee, best.Ef,
                                                best.floquet.start, perturbations, cycles,
                                                out.errors, "optimum ")
+    plan.finish("cycle study done")
     return out
 
 

@@ -3,7 +3,6 @@ errors (a bad KNEESTAB_* setting included), a light start-up, the progress callb
 source checkout that ``kneestab derive`` needs."""
 from __future__ import annotations
 
-import io
 import os
 import subprocess
 import sys
@@ -13,8 +12,7 @@ import pytest
 
 import kneestab
 from kneestab import cli
-from kneestab._progress import print_progress
-from kneestab.cli import compare, demo, derive, params
+from kneestab.cli import _bar, compare, derive, params
 from kneestab.errors import ConfigError, InputError
 
 SUBCOMMANDS = ["build", "params", "demo", "compare", "analyze", "fit", "simulate-legpress",
@@ -129,19 +127,19 @@ def test_derive_outside_a_checkout_is_an_error(monkeypatch, tmp_path, capsys):
                                               "source checkout")
 
 
-def _printed(done, total, message) -> str:
-    text = io.StringIO()
-    print_progress(done, total, message, file=text)
-    return text.getvalue()
-
-
-def test_compare_progress_line(capsys):
-    compare.progress(3, 8, "HJ bi: sweeps")
-    compare.progress(8, 8, "MCR bi: Floquet, perturbations, sensitivities")
-    err = capsys.readouterr().err
-    assert err == _printed(3, 8, "compare: variant studies") + _printed(8, 8, "compare: "
-                                                                       "variant studies")
-    assert err.endswith("compare: variant studies 8/8 (100%)\n")
+def test_compare_progress_lines_off_a_terminal(monkeypatch, capsys):
+    """capsys's stderr is no terminal: a line per step when it is done, with its time, its
+    share and the time left (tests/cli/test_progress.py has the bar)."""
+    monkeypatch.setattr(_bar, "LINE_AFTER", 0.0)        # every step, however quick
+    with _bar.Progress(compare.LABEL) as progress:
+        progress(0, 8, "HJ bi (2/4): sweeps")
+        progress(3, 8, "MCR bi (4/4): Floquet optimum (IPOPT)")
+        progress(3, 8, "MCR bi (4/4): Floquet optimum (IPOPT): IPOPT iteration 4")
+        progress(8, 8, "done")
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0].startswith("compare: HJ bi (2/4): sweeps  (0.0 s; 38%, ~")
+    assert lines[1].startswith("compare: MCR bi (4/4): Floquet optimum (IPOPT)  (0.0 s; 100%)")
+    assert lines[2].startswith("compare: done (") and len(lines) == 3
 
 
 def test_compare_passes_its_progress_to_the_study(monkeypatch, capsys):
@@ -150,29 +148,35 @@ def test_compare_passes_its_progress_to_the_study(monkeypatch, capsys):
 
     def fake(*args, progress, **options):
         seen.update(options)
-        progress(1, 2, "HJ mono: sweeps")
+        progress(0, 2, "HJ mono (1/4): sweeps")
         raise InputError("stop here")
     monkeypatch.setattr(study, "compare", fake)
     assert cli.main(["compare", "--no-dynamics", "--samples", "7"]) == 2
-    assert seen == {"samples": 7, "dynamics": False, "optimum": True, "knee": None,
-                    "flexor": None, "params": {}}
-    err = capsys.readouterr().err
-    assert err == _printed(1, 2, "compare: variant studies") + "kneestab: error: stop here\n"
+    assert seen == {
+        "samples": 7, "dynamics": False, "optimum": True, "knee": None, "flexor": None,
+        "params": {}}
+    # the step under way when the error came is not written: the error is the one line
+    assert capsys.readouterr().err == "kneestab: error: stop here\n"
 
 
-def test_demo_prints_each_message_on_its_own_line(monkeypatch, capsys, tmp_path):
+def test_demo_shows_its_steps_on_stderr_and_its_findings_on_stdout(monkeypatch, capsys,
+                                                                    tmp_path):
     import kneestab.demo as shipped
-
-    def fake(out, *, samples, progress):
+    monkeypatch.setattr(_bar, "LINE_AFTER", 0.0)
+    def fake(out, *, samples, progress, **options):
         assert (out, samples) == (str(tmp_path), 40)
-        progress(1, 3, "1/3 fit: leg-press identification")
-        progress(2, 3, "2/3 analyze")
-        return {}
+        progress(0, 3, "1/3 fit: leg-press identification")
+        progress(1, 3, "2/3 analyze: the knee-bend trial")
+        progress(3, 3, "demo done")
+        return {"found": ["1/3 fit: ...", "table"]}
     monkeypatch.setattr(shipped, "run", fake)
+    monkeypatch.setattr(shipped, "narrative", lambda results: results["found"])
     assert cli.main(["demo", "--out", str(tmp_path), "--samples", "40"]) == 0
-    lines = capsys.readouterr().out.splitlines()
-    assert lines[1:3] == ["1/3 fit: leg-press identification", "2/3 analyze"]
+    out = capsys.readouterr()
+    lines = out.out.splitlines()
     assert lines[0].startswith("kneestab demo: the synthetic subject in ")
+    assert lines[1:3] == ["1/3 fit: ...", "table"]
     assert lines[3].startswith("reports: ")
-    demo.say(3, 3, "3/3 compare")
-    assert capsys.readouterr().out == "3/3 compare\n"
+    assert [line.split("  (")[0].split(" (")[0] for line in out.err.splitlines()] == [
+        "demo: 1/3 fit: leg-press identification", "demo: 2/3 analyze: the knee-bend trial",
+        "demo: demo done"]

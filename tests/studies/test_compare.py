@@ -122,7 +122,7 @@ def test_compare_command(tmp_path):
                           "--trajectory", str(csv), "--no-dynamics"], capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    assert "compare: variant studies 4/4 (100%)" in out.stderr   # progress is shown
+    assert "compare: done (" in out.stderr       # progress is shown (steps of 1 s or more)
     assert "MCR bi" in out.stdout and (tmp_path / "r" / "compare.md").exists()
     bad = tmp_path / "bad.csv"
     bad.write_text("t,X\n0,0.7\n")

@@ -54,10 +54,12 @@ derivatives match finite differences.
 
 Cost: a Floquet solve is dominated by CVODES on the variational equation (expanded to SX):
 about 0.05 s per evaluation of ``Phi`` and 0.35 s per gradient of the Jury constraints (two
-adjoint sweeps) on one core, nearly independent of the number of samples and knots. IPOPT
-needs about 10-30 iterations: 5-20 s on ``kneestab.knee_bend(100..600)`` with 20 knots
-(``timings`` records build, solve and verification); on the MCR variants it may also stop
-without a solution, which is reported. The frozen-time problems take milliseconds.
+adjoint sweeps) on one core, nearly independent of the number of samples and knots. Measured
+in ``kneestab compare`` (``kneestab.knee_bend(600)``, 20 knots, a 2-core machine shared with
+other work): 36 s for HJ bi, 52 s HJ mono, 115 s MCR mono, 419 s MCR bi (restarts included;
+``timings`` records build, solve and verification; ``comparison.FLOQUET_COST`` keeps these
+as progress weights); on the MCR variants it may also stop without a solution, which is
+reported. The frozen-time problems take milliseconds.
 
 Errors: bad input raises ``kneestab.InputError``; an empty frozen-time region raises
 ``InfeasibleError``; a solver that stops without converging returns a result with
@@ -76,7 +78,8 @@ Example (not a doctest: a Floquet solve takes seconds)::
     print(optimal.effort_comparison(model, t, X, V, FG).to_markdown())
 """
 from kneestab.errors import InfeasibleError, OptimisationError
-from kneestab.studies.optimal.comparison import effort_comparison
+from kneestab.studies.optimal.comparison import COST, effort_comparison
+from kneestab.studies.optimal.comparison import steps as effort_steps
 from kneestab.studies.optimal.floquet import CLOSURE, ODE_TOLERANCE, floquet_optimum, knot_matrix
 from kneestab.studies.optimal.frozen import frozen_time_closed_form, frozen_time_optimum
 from kneestab.studies.optimal.results import (
@@ -91,4 +94,5 @@ from kneestab.studies.optimal.results import (
 __all__ = ["InfeasibleError", "OptimisationError", "OptimalActivations", "EffortComparison",
            "effort", "frozen_time_closed_form", "frozen_time_optimum", "floquet_optimum",
            "effort_comparison", "knot_matrix", "DEFAULT_BOUND", "DEFAULT_KNOTS",
-           "VERIFY_TOLERANCE", "ODE_TOLERANCE", "CLOSURE"]
+           "VERIFY_TOLERANCE", "ODE_TOLERANCE", "CLOSURE", "COST",
+           "effort_steps"]

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from kneestab._progress import Steps, checked
 from kneestab.errors import InfeasibleError
 from kneestab.studies.optimal.floquet import floquet_optimum
 from kneestab.studies.optimal.frozen import frozen_time_optimum
@@ -24,6 +25,20 @@ from kneestab.studies.optimal.results import (
     comparison_row,
     effort,
 )
+
+#: measured cost in seconds of the steps of :func:`effort_comparison` (``kneestab compare``,
+#: default knee bend, 600 samples, 2-core machine, 2026-12), the progress weights; the
+#: Floquet optimum per variant (the others: their mean), it is 90 % of the comparison's time
+COST = {"paper minimum": 0.1, "frozen-time optimum": 0.1, "Floquet optimum": 155.0}
+FLOQUET_COST = {"hinge_mono": 52.0, "hinge_bi": 36.0, "mcr_mono": 115.0, "mcr_bi": 419.0}
+
+
+def steps(variant: str | None = None) -> list[tuple[str, float]]:
+    """The steps of :func:`effort_comparison` for ``variant`` (``"mcr_bi"``) and their
+    measured cost (s)."""
+    floquet = FLOQUET_COST.get(variant, COST["Floquet optimum"])
+    return [*((n, c) for n, c in COST.items() if n != "Floquet optimum"),
+            ("Floquet optimum", floquet)]
 
 
 def _paper_minimum(cyc: CycleProblem) -> tuple[OptimalActivations | None, str | None]:
@@ -52,21 +67,30 @@ def effort_comparison(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     Ee, Ef: a valid time course only if feasible and stable at every sample), (b) the
     frozen-time optimum (``frozen_time_optimum``; invalid where its region is empty) and
     (c) the Floquet optimum (``floquet_optimum`` with ``bound`` and ``knots``). ``options``
-    and ``progress`` are passed to both solvers. Nothing is reported as an effort unless it
-    belongs to a valid, converged solution."""
+    are passed to both solvers. ``progress(done, total, message)`` hears of each of the three
+    steps (weighted by their measured cost, :func:`steps`) and, as details, of the solvers'
+    iterations. Nothing is reported as an effort unless it belongs to a valid, converged
+    solution."""
+    plan = Steps(checked(progress), steps(f"{model.knee}_{model.flexor}"))
     cyc = cycle_problem(model, t, X, V, FG)
     rows, sols = {}, {}
+    plan.start("paper minimum", "effort of the minimal solution")
     paper, reason = _paper_minimum(cyc)
     rows["paper_minimum"], sols["paper_minimum"] = comparison_row(paper, reason), paper
     try:
-        frozen = frozen_time_optimum(model, t, X, V, FG, progress=progress, options=options)
+        frozen = frozen_time_optimum(model, t, X, V, FG, options=options,
+                                     progress=plan.start("frozen-time optimum",
+                                                         "frozen-time optimum (IPOPT)",
+                                                         advance=False))
         rows["frozen_time"], sols["frozen_time"] = comparison_row(frozen), frozen
     except InfeasibleError as exc:
         rows["frozen_time"], sols["frozen_time"] = comparison_row(None, str(exc)), None
     try:  # its default start compares the frozen-time optimum (if any) with constants
-        flo = floquet_optimum(model, t, X, V, FG, bound=bound, knots=knots,
-                              progress=progress, options=options)
+        flo = floquet_optimum(model, t, X, V, FG, bound=bound, knots=knots, options=options,
+                              progress=plan.start("Floquet optimum", "Floquet optimum (IPOPT)",
+                                                  advance=False))
         rows["floquet"], sols["floquet"] = comparison_row(flo), flo
     except InfeasibleError as exc:
         rows["floquet"], sols["floquet"] = comparison_row(None, str(exc)), None
+    plan.finish("effort comparison done")
     return EffortComparison(rows, sols)
