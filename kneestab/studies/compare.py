@@ -9,7 +9,6 @@ influence of co-activation. ``trial_cycle`` takes the trajectory from a measured
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -39,11 +38,11 @@ REASONS = {
     "extensor_alone_unstable": "S > 0 with B <= 0 or no co-activation in force (case 4)",
     "other": "other",
 }
-
 #: measured cost in seconds of the steps of :func:`compare` per variant (``kneestab compare``,
 #: default knee bend, 600 samples, 2-core machine: 11.3 min in all, 10.4 of them the Floquet
 #: optima; the cycle study's: ``cycle.COST``), the progress weights
 COST = {"evaluate": 0.2, "sweeps": 0.2, "sensitivities": 0.3, "checks": 0.1}
+
 
 @dataclass(repr=False)
 class VariantComparison(Reported):
@@ -176,53 +175,7 @@ class Comparison(Reported):
             reproduced = False
             text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
                     f"{listing} (the paper: only MCR bi). {best_text}")
-        margins = sorted({float(v.model.params["stiffness_margin"]) for v in self.variants})
-        zero = self.zero_margin
-        text += (f" Stiffness margin k = {' / '.join(f'{k:g}' for k in margins)} N/m (the net "
-                 "restoring stiffness asked of the minimal activations; k = 0 is the paper's "
-                 "Eq. 15-16 exactly). " + zero["statement"])
-        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text,
-                "stiffness_margin_N_per_m": margins[0] if len(margins) == 1 else margins,
-                "zero_margin": zero}
-
-    @cached_property
-    def zero_margin(self) -> dict:
-        """The paper's exact minimal activations (``stiffness_margin`` k = 0, Eq. 15-16) on
-        the same trajectory, each variant re-evaluated: the fractions of the cycle stable,
-        feasible, stable and feasible, and on the stability boundary; which variants are
-        stable and feasible over the whole cycle, and whether the paper's headline holds.
-
-        At k = 0 a co-activating minimal solution lies on the boundary itself: m a2 =
-        Ee S - Ef B = 0, one zero eigenvalue, which the strict test a2 < 0 calls unstable
-        or stable by rounding alone. Those instants are counted as the paper counts them,
-        stable (Re λ <= 0), and their fraction is given: they have no margin at all."""
-        per, whole = {}, []
-        for v in self.variants:
-            r = v.model.with_params(stiffness_margin=0.0).evaluate(
-                self.X, self.V, self.FG, t=self.t)
-            ES, FB = r.Ee * r.S, r.Ef * r.B
-            boundary = r.feasible & (r.Ef > 0) & (np.abs(ES - FB) <= 1e-9 * (np.abs(ES)
-                                                                              + np.abs(FB)))
-            ok = r.feasible & (r.a1 < 0) & ((r.a2 < 0) | boundary)
-            per[v.label] = {"fraction_stable": float((r.stable | boundary).mean()),
-                            "fraction_feasible": float(r.feasible.mean()),
-                            "fraction_stable_and_feasible": float(ok.mean()),
-                            "fraction_on_boundary": float(boundary.mean()),
-                            "whole_cycle_stable_and_feasible": bool(ok.all())}
-            if ok.all():
-                whole.append(v.label)
-        whole.sort()
-        reproduced = None if len(self.variants) < len(PAPER_VARIANTS) else whole == ["MCR bi"]
-        fractions = ", ".join(f"{label} {x['fraction_stable_and_feasible']:.0%}"
-                              for label, x in per.items())
-        holds = {True: "the paper's headline holds at k = 0",
-                 False: "the paper's headline does not hold at k = 0",
-                 None: "(not all four variants compared)"}[reproduced]
-        statement = (f"At k = 0: stable and feasible {fractions} of the cycle (instants on the "
-                     "stability boundary a2 = 0 counted as stable); over the whole cycle: "
-                     f"{', '.join(whole) or 'none'}; {holds}.")
-        return {"stiffness_margin_N_per_m": 0.0, "variants": per, "whole_cycle_stable": whole,
-                "reproduced": reproduced, "statement": statement}
+        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
 
     def plot(self, kind: str = "eigenvalues"):
         """A figure of the comparison: ``"eigenvalues"`` (Re and Im of lambda over the cycle
@@ -317,6 +270,28 @@ def coactivation_study(model: Model, res, levels) -> dict:
     return out
 
 
+def steps(names, *, sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
+          checks: int = 2) -> list[tuple[str, float]]:
+    """The steps of :func:`compare` of the variants ``names`` (labels) and their measured
+    cost in seconds (:data:`COST` and the cycle study's), in the order run."""
+    from kneestab.studies import cycle
+    out = [("evaluate", COST["evaluate"] * len(names))]
+    variant = {label: f"{k}_{f}" for (k, f), label in LABELS.items()}
+    for name in names:
+        out += [(f"{name} sweeps", COST["sweeps"])] if sweeps else []
+        out += [(f"{name} cycle", sum(w for _, w in cycle.steps(optimum, variant[name]))),
+                (f"{name} sensitivities", COST["sensitivities"])] if dynamics else []
+    out += [("checks", COST["checks"] * checks)] if sweeps and checks else []
+    return out
+
+
+def cost(*, sweeps: bool = True, dynamics: bool = True, optimum: bool = True) -> float:
+    """The measured time in seconds of :func:`compare` of the four variants (its progress
+    weight in a larger job)."""
+    return sum(w for _, w in steps([LABELS[k] for k in PAPER_VARIANTS], sweeps=sweeps,
+                                   dynamics=dynamics, optimum=optimum))
+
+
 def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
             sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
@@ -363,38 +338,27 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
                              "time t of the trajectory; pass t or dynamics=False")
         t = np.arange(X.size, dtype=float)
 
+    from kneestab.studies import cycle
+    from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
+    from kneestab.studies.sensitivity import stability_sensitivities
+    names = [LABELS[k] for k in chosen]
+    plan = Steps(checked(progress), steps(names, sweeps=sweeps, dynamics=dynamics,
+                                          optimum=optimum, checks=len(geometric)))
+
     def run(key):
         model = models[key]
         return VariantComparison(*key, model, model.evaluate(X, V, FG, t=t))
 
+    plan.start("evaluate", "minimal activations and eigenvalues of "
+               + ", ".join(names) + "; co-activation")
     variants = [run(key) for key in chosen]
     for v in variants:
-def steps(names, *, sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
-          checks: int = 2) -> list[tuple[str, float]]:
-    """The steps of :func:`compare` of the variants ``names`` (labels) and their measured
-    cost in seconds (:data:`COST` and the cycle study's), in the order run."""
-    from kneestab.studies import cycle
-    out = [("evaluate", COST["evaluate"] * len(names))]
-    variant = {label: f"{k}_{f}" for (k, f), label in LABELS.items()}
-    for name in names:
-        out += [(f"{name} sweeps", COST["sweeps"])] if sweeps else []
-        out += [(f"{name} cycle", sum(w for _, w in cycle.steps(optimum, variant[name]))),
-                (f"{name} sensitivities", COST["sensitivities"])] if dynamics else []
-    out += [("checks", COST["checks"] * checks)] if sweeps and checks else []
-    return out
-
-
-def cost(*, sweeps: bool = True, dynamics: bool = True, optimum: bool = True) -> float:
-    """The measured time in seconds of :func:`compare` of the four variants (its progress
-    weight in a larger job)."""
-    return sum(w for _, w in steps([LABELS[k] for k in PAPER_VARIANTS], sweeps=sweeps,
-                                   dynamics=dynamics, optimum=optimum))
-
-
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
     for i, v in enumerate(variants, 1):
         which = f"{v.label} ({i}/{len(variants)})"
         if sweeps:
+            plan.start(f"{v.label} sweeps", f"{which}: sweeps (force-length, plateau, "
+                       "uncertain parameters)")
             v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
                         "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
                         **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
@@ -409,6 +373,7 @@ def cost(*, sweeps: bool = True, dynamics: bool = True, optimum: bool = True) ->
         for v in checks:
             v.sweeps = {"hip_knee_ratio": sw.sweep(v.model, {"hip_knee_ratio":
                                                             np.linspace(1.0, 3.0, 9)}, X, V, FG)}
+    plan.finish("done")
     first = variants[0].result
     return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
 
@@ -426,19 +391,10 @@ class TrialCycle(NamedTuple):
 
 def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS,
                 cutoff_force: float = CUTOFF_FORCE, g: float = 9.81) -> TrialCycle:
-    from kneestab.studies import cycle
-    from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
-    from kneestab.studies.sensitivity import stability_sensitivities
-    names = [LABELS[k] for k in chosen]
-    plan = Steps(checked(progress), steps(names, sweeps=sweeps, dynamics=dynamics,
-                                          optimum=optimum, checks=len(geometric)))
-
     """The cycle of ``trial`` to compare: processed as the trial analysis does
     (:func:`~kneestab.data.processing.knee_bend_kinematics`, cycles between deepest points),
     then ``cycle`` - a number (1, 2, ...) or "median", the cycle of median duration: a
     typical bend that the subject really made, where a mean cycle would average bends of
-    plan.start("evaluate", "minimal activations and eigenvalues of "
-               + ", ".join(names) + "; co-activation")
     different durations into one no bend followed."""
     kin = knee_bend_kinematics(trial, cutoff_markers, cutoff_force, g=g)
     cycles = detect_cycles(kin.t, kin.X)
@@ -447,8 +403,6 @@ def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS
                            "comparison needs one")
     durations = [float(kin.t[b] - kin.t[a]) for a, b in cycles]
     if cycle == "median":
-            plan.start(f"{v.label} sweeps", f"{which}: sweeps (force-length, plateau, "
-                       "uncertain parameters)")
         k = int(np.argsort(durations)[(len(cycles) - 1) // 2])
         why = "the cycle of median duration"
     else:
@@ -467,4 +421,3 @@ def trial_cycle(trial, cycle="median", *, cutoff_markers: float = CUTOFF_MARKERS
             f"({mass_from})")
     sl = slice(a, b)            # one cycle without its end point
     return TrialCycle(kin.t[sl] - kin.t[a], kin.X[sl], kin.V[sl], kin.FG[sl], kin.mass, text)
-    plan.finish("done")
