@@ -53,8 +53,34 @@ def _writable(folder: Path, out: Path) -> None:
 
 
 def add_out_arguments(parser, default: str) -> None:
-    """``--out`` and ``--overwrite``."""
+    """``--out``, ``--overwrite`` and ``--format`` (the figures' formats: ``args.format`` a
+    list such as ``["png", "svg"]``, None for the default PNG)."""
     parser.add_argument("--out", default=default, help="output folder")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the files of an earlier run in --out (only the files "
                         "kneestab writes there are removed)")
+    parser.add_argument("--format", action="extend", type=figure_formats, metavar="FORMAT",
+                        help="figure format: png (300 dpi), svg or pdf; several as "
+                        "--format png --format svg or png,svg (default png)")
+
+
+def command_line() -> str:
+    """The command line that is running, as a shell would take it back (``kneestab analyze
+    bend.csv --out r``), for the reports to say what made them."""
+    import shlex
+    import sys
+    prog = sys.argv[0] if sys.argv else "kneestab"
+    name = Path(prog).name
+    prog = "kneestab" if name in ("kneestab", "__main__.py", "kneestab.exe") else prog
+    return shlex.join([prog, *sys.argv[1:]])
+
+
+def figure_formats(text: str) -> list[str]:
+    """``--format``'s value: one format or several separated by commas."""
+    import argparse
+
+    from kneestab.report.bundle import figure_formats as check
+    try:
+        return list(check(text))
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

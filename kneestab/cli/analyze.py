@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from kneestab.cli._out import add_out_arguments, prepare_out
+from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 #: options that only C3D files can take (flag -> attribute, value meaning "not given")
 C3D_ONLY = {"--hip": ("hip", None), "--ankle": ("ankle", None), "--vertical": ("vertical", "auto"),
@@ -105,7 +105,7 @@ def run(args) -> int:
           f"with {model!r} ...", file=sys.stderr, flush=True)
     result = analyze(trial, model, mvc=_mvc_amplitudes(args, trial.emg), groups=groups,
                      cutoff_markers=args.cutoff_markers, cutoff_force=args.cutoff_force)
-    paths = write_report(result, out)
+    paths = write_report(result, out, formats=args.format, command=command_line())
     s = result.result.summary()
     print(f"{trial.name}: stable and feasible {s['fraction_stable_and_feasible']:.1%} of the "
           f"trial, {len(result.cycles)} cycles, {len(result.warnings)} warning(s)")

@@ -8,7 +8,7 @@ or the default sinusoidal knee bend.
 from __future__ import annotations
 
 from kneestab.cli._bar import Progress, note
-from kneestab.cli._out import add_out_arguments, prepare_out
+from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 LABEL = "compare"
 #: measured on the project's 2-core machine with the defaults (600 samples, all four
@@ -78,7 +78,7 @@ def run(args) -> int:
             comparison = compare(*read_trajectory(args.trajectory), **options)
         else:
             comparison = compare(samples=args.samples, **options)
-    paths = write_report(comparison, out)
+    paths = write_report(comparison, out, formats=args.format, command=command_line())
     print(comparison.headline()["statement"])
     for v in comparison.variants:
         print(f"  {v.label:9s} stable and feasible {v.ok.mean():6.1%} of the cycle, "

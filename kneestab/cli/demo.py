@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from kneestab.cli._bar import Progress
-from kneestab.cli._out import add_out_arguments, prepare_out
+from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 
 def add_arguments(parser) -> None:
@@ -31,7 +31,8 @@ def run(args) -> int:
         prepare_out(Path(args.out) / folder, files, args.overwrite)
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
     with Progress("demo") as progress:
-        results = demo.run(args.out, samples=args.samples, progress=progress)
+        results = demo.run(args.out, samples=args.samples, progress=progress,
+                           formats=args.format, command=command_line())
     for line in demo.narrative(results):
         print(line, flush=True)
     print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "

@@ -3,7 +3,7 @@ trials (exit status 3 if the fit did not converge)."""
 from __future__ import annotations
 
 from kneestab.cli._bar import Progress
-from kneestab.cli._out import add_out_arguments, prepare_out
+from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 
 def add_arguments(parser) -> None:
@@ -35,7 +35,7 @@ def run(args) -> int:
         fit = legpress.fit_legpress(trials, start=start, fixed=fixed,
                                     max_iterations=args.max_iterations, progress=progress)
     geometry = {k: v for k, v in fixed.items() if k in ("lo", "lu", "ko", "ku", "r", "g")}
-    paths = write_report(fit, out, geometry)
+    paths = write_report(fit, out, geometry, formats=args.format, command=command_line())
     print(fit.table())
     print("report: " + ", ".join(str(p) for p in paths.values()))
     return 0 if fit.converged else 3

@@ -110,7 +110,8 @@ def write_params(path, params: dict, *, knee: str | None = None, flexor: str | N
                  legpress: dict | None = None, provenance: dict | None = None,
                  comment: str | None = None) -> Path:
     """Write a parameter file atomically (.toml or .json by the suffix); ``comment`` lines
-    head a TOML file (JSON has no comments: say it in ``provenance`` too)."""
+    head a TOML file (JSON has no comments: say it in ``provenance`` too), and each value of
+    a TOML file carries its unit as a comment (:func:`with_unit_comments`)."""
     path = Path(path)
     data = {}
     if knee or flexor:
@@ -127,7 +128,34 @@ def write_params(path, params: dict, *, knee: str | None = None, flexor: str | N
     import tomli_w
     lines = ["kneestab parameters", *(comment or "").splitlines()]
     head = "".join(f"# {line}\n" for line in lines)
-    return atomic_write_bytes(path, (head + tomli_w.dumps(data)).encode())
+    body = with_unit_comments(tomli_w.dumps(data), parameter_units())
+    return atomic_write_bytes(path, (head + body).encode())
+
+
+def with_unit_comments(toml: str, units: dict[str, str]) -> str:
+    """``toml`` with each value of [parameters] and [legpress], and each ``ci_<name>``
+    interval of [provenance], followed by its unit as a comment (``fiso_e = 3000.0  # N``;
+    dimensionless values: ``# 1``). Comments change nothing a TOML reader reads."""
+    out, section = [], None
+    for line in toml.splitlines():
+        if line.startswith("["):
+            section = line.strip("[] ")
+        key, sep, _ = line.partition(" = ")
+        name = key[3:] if section == "provenance" and key.startswith("ci_") else key
+        if sep and section in ("parameters", "legpress", "provenance") \
+                and (section != "provenance" or name != key) and units.get(name):
+            line = f"{line}  # {units[name]}"
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def parameter_units() -> dict[str, str]:
+    """name -> unit of every parameter of the model variants and of the leg-press model
+    (from the generated metadata; "1" for dimensionless)."""
+    from kneestab.kernels import artefacts
+    metas = [*artefacts().variants.values(),
+             artefacts().kernels.get("legpress", {"parameters": []})]
+    return {p["name"]: p["unit"] for meta in metas for p in meta["parameters"]}
 
 
 def all_parameter_names() -> set[str]:

@@ -26,11 +26,14 @@ def data_dir() -> Path:
     return Path(str(resources.files("kneestab.demo").joinpath("data")))
 
 
-def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
+def run(out, *, samples: int = 400, progress: ProgressFn | None = None, formats=None,
+        command: str | None = None) -> dict:
     """fit -> analyze -> compare on the shipped subject; reports into ``out``.
 
     ``progress(done, total, message)`` hears of each step, those of the comparison named as
     :func:`kneestab.studies.compare.compare` names them, weighted by their measured cost.
+    ``formats``: the figures' formats (png, svg, pdf; default png); ``command``: the command
+    line the reports name as their maker.
     Returns ``{"fit", "analysis", "comparison"}``; :func:`narrative` says what they found."""
     from kneestab import legpress
     from kneestab.core import Model
@@ -54,8 +57,8 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
     start = {k: 0.6 * v["default"] for k, v in legpress.parameter_info().items()
              if k in legpress.fitted_names()}  # 40 % off, to show it converges
     fit = legpress.fit_legpress(trials, start=start, fixed=geometry)
-    fitted_file = write_fit_report(fit, out / "fit", subject,
-                                        "kneestab demo fit")["parameters"]
+    fitted_file = write_fit_report(fit, out / "fit", subject, "kneestab demo fit",
+                                   formats=formats, command=command)["parameters"]
 
     plan.start("analyze", "2/3 analyze: the knee-bend trial")
     params, _ = read_params(fitted_file)
@@ -68,12 +71,12 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None) -> dict:
         rec = read_emg_csv(data / f"mvc_{muscle}.csv")
         mvc[muscle] = mvc_amplitude(rec.emg[muscle], rec.rate, 1.0, t0=float(rec.t[0]))
     analysis = analyze(bends, model, mvc=mvc)
-    write_analysis_report(analysis, out / "analyze")
+    write_analysis_report(analysis, out / "analyze", formats=formats, command=command)
     muscles = {k: v for k, v in params.items() if k in ("m", "fiso_e", "vmax_e", "pmax_e")}
     comparison = compare(samples=samples, params=muscles,
                          progress=plan.within("compare", "3/3 compare: "))
     plan.start("report", "3/3 compare: writing the report")
-    write_comparison_report(comparison, out / "compare")
+    write_comparison_report(comparison, out / "compare", formats=formats, command=command)
     plan.finish("demo done")
     return {"fit": fit, "analysis": analysis, "comparison": comparison}
 

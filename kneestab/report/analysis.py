@@ -1,5 +1,5 @@
 """The report of one measured trial (``kneestab.studies.analysis``): analysis.md,
-analysis.json and the figures (trajectory and stability, force consistency, EMG against the
+analysis.html, analysis.json and the figures (trajectory and stability, force consistency, EMG against the
 predicted activations)."""
 from __future__ import annotations
 
@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from kneestab.core import Model
 from kneestab.report import style
-from kneestab.report.bundle import write_bundle
+from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
 from kneestab.report.figures import activation_axes, plot_activation, subplots, trajectory_figure
 from kneestab.report.samples import write_samples_csv
 from kneestab.report.style import styled
@@ -22,15 +23,35 @@ READ_AS = {"hip": "hip marker", "ankle": "ankle marker", "point_rate": "marker r
            "gaps_filled": "marker gaps filled by spline", "rate": "time base"}
 
 
-def markdown(analysis) -> str:
-    """analysis.md: inputs, force consistency, stability per cycle, EMG agreement."""
-    return _markdown(analysis.to_dict())
+def markdown(analysis, *, command: str | None = None, formats=None) -> str:
+    """analysis.md: the verdict, inputs, force consistency, stability per cycle, EMG
+    agreement, figures, parameters and what made it (:func:`~kneestab.report.bundle.document`)."""
+    return _markdown(analysis.to_dict(), command=command, formats=formats)
 
 
-def _markdown(d: dict) -> str:
+def _figures(d: dict) -> dict[str, str]:
+    """The report's figures (name -> caption), as write_report draws them."""
+    out = {"trajectory": "X, V, FG, the moment arms G, the minimal activations and Re λ over "
+                         "the trial (unstable spans shaded)",
+           "force_consistency": "Measured FG against m(Ẍ + g) from the markers"}
+    if d["emg"]["agreement"]:
+        out["emg"] = "Predicted activations against the normalised EMG"
+    return out
+
+
+def _verdict(d: dict) -> str:
+    s, cyc = d["stability"], d["cycles"]["count"]
+    warned = len(d["warnings"])
+    return (f"Stable and feasible over {s['fraction_stable_and_feasible']:.0%} of the trial "
+            f"{d['inputs']['trial']} (minimal activations, knee={d['model']['knee']}, "
+            f"flexor={d['model']['flexor']}; max Re λ {s['max_real_eigenvalue']:.3g} 1/s); "
+            f"{cyc} cycle{'s' if cyc != 1 else ''}, {warned} warning{'s' if warned != 1 else ''}"
+            ".")
+
+
+def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
     s, inp = d["stability"], d["inputs"]
-    lines = [f"# kneestab analyze: {inp['trial']}", "",
-             f"Model: knee={d['model']['knee']}, flexor={d['model']['flexor']}; "
+    lines = [f"Model: knee={d['model']['knee']}, flexor={d['model']['flexor']}; "
              f"{inp['samples']} samples over {inp['duration_s']:.3g} s at {inp['rate_hz']:.4g} Hz; "
              f"body mass {inp['mass_kg']:g} kg; low-pass {inp['cutoff_markers_hz']:g} Hz "
              f"(markers), {inp['cutoff_force_hz']:g} Hz (force).", ""]
@@ -71,10 +92,12 @@ def _markdown(d: dict) -> str:
                          f"{a['r_at_best_lag']:.2f} |")
         lines += ["", "A positive lag means the EMG leads the prediction (electromechanical "
                   "delay).", ""]
-    lines += ["Per-sample results (with units and the cycle number): samples.csv.",
-              "Figures: trajectory.png (X, V, FG, G, activations, eigenvalues), "
-              "force_consistency.png" + (", emg.png" if d["emg"]["agreement"] else "") + ".", ""]
-    return "\n".join(lines)
+    lines += ["Per-sample results (with units and the cycle number): samples.csv.", ""]
+    knee, flexor = d["model"]["knee"], d["model"]["flexor"]
+    table = values_table({"value": d["model"]["parameters"]},
+                         Model(knee, flexor).parameter_info)
+    return document(f"kneestab analyze: {inp['trial']}", _verdict(d), "\n".join(lines),
+                    _figures(d), table, command=command, formats=formats)
 
 
 @styled
@@ -114,8 +137,9 @@ def consistency_figure(kin, title: str | None = None):
 
 
 #: the files write_report may write (the CLI's --out check and --overwrite use them)
-FILES = ("analysis.json", "analysis.md", "samples.csv", "trajectory.png",
-         "force_consistency.png", "emg.png")
+FILES = ("analysis.json", "analysis.md", "analysis.html", "samples.csv",
+         *(f"{name}.{fmt}" for name in ("trajectory", "force_consistency", "emg")
+           for fmt in FORMATS))
 
 
 def cycle_numbers(n: int, cycles) -> np.ndarray:
@@ -127,10 +151,12 @@ def cycle_numbers(n: int, cycles) -> np.ndarray:
     return number
 
 
-def write_report(analysis, out) -> dict[str, Path]:
-    """analysis.json, analysis.md, samples.csv (every per-sample result with its unit and the
-    cycle number, :func:`~kneestab.report.samples.write_samples_csv`) and figures into ``out``
-    (atomic writes)."""
+def write_report(analysis, out, *, formats=None, command: str | None = None
+                 ) -> dict[str, Path]:
+    """analysis.json, analysis.md, analysis.html, samples.csv (every per-sample result with
+    its unit and the cycle number, :func:`~kneestab.report.samples.write_samples_csv`) and
+    the figures in ``formats`` (png, svg, pdf; default png) into ``out`` (atomic writes);
+    ``command``: the command line that made the report, said in it."""
     m = analysis.model
     figures = {"trajectory": trajectory_figure(
                    analysis.result, f"{analysis.trial.name}: knee={m.knee}, flexor={m.flexor}"),
@@ -141,4 +167,6 @@ def write_report(analysis, out) -> dict[str, Path]:
     res = analysis.result
     samples = write_samples_csv(res, Path(out) / "samples.csv", extra={
         "cycle": (cycle_numbers(len(res), analysis.cycles), "")})
-    return {"samples": samples, **write_bundle(out, "analysis", d, _markdown(d), figures)}
+    text = _markdown(d, command=command, formats=formats)
+    return {"samples": samples, **write_bundle(out, "analysis", d, text, figures,
+                                               formats=formats, command=command)}

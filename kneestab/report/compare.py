@@ -1,13 +1,17 @@
-"""The report of the four-variant comparison (``kneestab.studies.compare``): compare.md from
-the comparison's JSON-ready dictionary (so a report can be rebuilt from compare.json alone),
-compare.json and the figures."""
+"""The report of the four-variant comparison (``kneestab.studies.compare``): compare.md and
+compare.html from the comparison's JSON-ready dictionary (so a report can be rebuilt from
+compare.json alone, which holds the parameters of every variant too), compare.json and the
+figures. A step that could not be computed (a simulation that left the knee's range, an
+integrator that stopped) is said in words (:func:`failure_sentence`)."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
-from kneestab.report.bundle import write_bundle
+from kneestab.core import Model
+from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
 from kneestab.report.compare_figures import (
     activation_figure,
     eigenvalue_figure,
@@ -29,18 +33,97 @@ def _span(r) -> str:
     return "none" if not np.isfinite(r[0]) else f"{r[0]:.2f}-{r[1]:.2f}"
 
 
-def markdown(comparison) -> str:
-    """The comparison as a Markdown report."""
-    return _markdown(comparison.to_dict())
+#: CVODES's status names (kneestab.dynamics.cvodes.status) in words
+CVODES_STATUS = {"CV_TOO_MUCH_WORK": "too many steps: the motion became too fast or stiff to "
+                                     "follow",
+                 "CV_CONV_FAILURE": "its corrector did not converge",
+                 "CV_ERR_FAILURE": "its error test failed repeatedly",
+                 "CV_RHSFUNC_FAIL": "the equation of motion could not be evaluated"}
+_LEFT = re.compile(r"X = (?P<X>\S+) m left the knee's range \[(?P<lo>[^,]+), (?P<hi>[^\]]+)\] "
+                   r"m at t = (?P<t>[^ ]+) s")
+_CVODES = re.compile(r"CVODES failed after t = (?P<t>\S+) s \((?P<status>[^;)]+)")
 
 
-def _markdown(d: dict) -> str:
+def failure_sentence(text: str | None, subject: str = "the motion") -> str:
+    """A simulation's failure message (``kneestab.dynamics``: a state that left the knee's
+    range, CVODES stopping) as words: "the perturbed motion left the knee's valid range at
+    t = 2.25 s (X = 0.812 m, outside 0.45-0.8 m)"; "" for no failure. Other messages are
+    kept as they are (they are sentences already)."""
+    if not text:
+        return ""
+    if "unperturbed cycle itself" in text:
+        subject = "the unperturbed cycle itself"
+    if (m := _LEFT.search(text)):
+        return (f"{subject} left the knee's valid range at t = {m['t']} s (X = {m['X']} m, "
+                f"outside {m['lo']}-{m['hi']} m)")
+    if (m := _CVODES.search(text)):
+        status = m["status"].strip()
+        return (f"{subject} could not be followed after t = {m['t']} s: the integrator "
+                f"(CVODES) stopped, {CVODES_STATUS.get(status, status)}")
+    return text.strip().rstrip(".")
+
+
+def markdown(comparison, *, command: str | None = None, formats=None) -> str:
+    """The comparison as a Markdown report (:func:`~kneestab.report.bundle.document`)."""
+    return _markdown(_data(comparison), command=command, formats=formats)
+
+
+def _data(comparison) -> dict:
+    """compare.json: the comparison's dictionary with each variant's parameters."""
+    d = comparison.to_dict()
+    d["parameters"] = {f"{v.knee}_{v.flexor}": dict(v.model.params)
+                       for v in comparison.variants}
+    return d
+
+
+def _figures(d: dict) -> dict[str, str]:
+    """The report's figures (name -> caption), as write_report draws them."""
+    variants = d["variants"].values()
+    out = {"eigenvalues": "Re λ over the cycle for each variant (cf. the paper's Fig. 6)",
+           "activations": "Minimal activations Ee, Ef over the cycle",
+           "geometric_functions": "Geometric functions of the knee models (cf. Figs. 1-2)"}
+    if any(v["knee"] == "mcr" for v in variants):
+        out["fourbar"] = "The four-bar knee (moving centre of rotation)"
+    if all(v["cycle"] is not None for v in variants):
+        out["activation_regions"] = "Stabilising activation regions over the cycle"
+        out["floquet_multipliers"] = "Floquet multipliers of the simulated cycles"
+        out["perturbations"] = "Responses to small perturbations"
+    if all(v["sweeps"] for v in variants):
+        out["sweeps_uncertain_parameters"] = "Sweeps of the uncertain parameters"
+    for v in variants:
+        if "force_length_extensor" in v["sweeps"]:
+            out[f"sweep_force_length_{v['knee']}_{v['flexor']}"] = (
+                f"{v['label']}: extensor force-length limb widths")
+    return out
+
+
+def _margin_markdown(d: dict) -> list[str]:
     h = d["headline"]
-    lines = ["# kneestab compare: four model variants", "",
-             f"Trajectory: {d['trajectory']['samples']} samples over "
+    zero = h["zero_margin"]
+    k = h["stiffness_margin_N_per_m"]
+    k = " / ".join(f"{x:g}" for x in k) if isinstance(k, list) else f"{k:g}"
+    lines = ["## The stiffness margin and the paper's exact k = 0", "",
+             f"The minimal activations above ask for a net restoring stiffness −m·a2 ≥ k = {k} "
+             "N/m (`stiffness_margin`); the paper's Eq. 15-16 are k = 0, where a co-activating "
+             "minimal solution lies on the stability boundary (a2 = 0, one zero eigenvalue). "
+             "Each variant re-evaluated on the same trajectory with k = 0:", "",
+             f"| variant | stable and feasible, k = {k} N/m | stable and feasible, k = 0 | "
+             "feasible, k = 0 | on the boundary a2 = 0, k = 0 | whole cycle, k = 0 |",
+             "|---|---:|---:|---:|---:|:-:|"]
+    for v in d["variants"].values():
+        z = zero["variants"][v["label"]]
+        lines.append(f"| {v['label']} | {v['fraction_stable_and_feasible']:.0%} | "
+                     f"{z['fraction_stable_and_feasible']:.0%} | {z['fraction_feasible']:.0%} | "
+                     f"{_pct(z['fraction_on_boundary'])} | "
+                     f"{'yes' if z['whole_cycle_stable_and_feasible'] else 'no'} |")
+    return lines + ["", zero["statement"], ""]
+
+
+def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
+    h = d["headline"]
+    lines = [f"Trajectory: {d['trajectory']['samples']} samples over "
              f"{d['trajectory']['duration_s']:.3g} s, X from {d['trajectory']['X_range_m'][0]:.3f} "
              f"to {d['trajectory']['X_range_m'][1]:.3f} m.", "",
-             f"**{h['statement']}**", "",
              "| variant | both Re(λ) < 0 | feasible | stable and feasible | whole cycle | "
              "Ee range (feasible) | Ef range (feasible) | activation > 1 | max Re(λ) (1/s) |",
              "|---|---:|---:|---:|:-:|---|---|---:|---:|"]
@@ -52,7 +135,8 @@ def _markdown(d: dict) -> str:
             f"{_span(v['Ee_range_feasible'])} | {_span(v['Ef_range_feasible'])} | "
             f"{_pct(v['fraction_activation_above_one'])} | "
             f"{v['max_real_eigenvalue_per_s']:.3g} |")
-    lines += ["", "## Where and why stability fails", ""]
+    lines += [""] + _margin_markdown(d)
+    lines += ["## Where and why stability fails", ""]
     for v in d["variants"].values():
         spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
         lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle.")
@@ -104,19 +188,25 @@ def _markdown(d: dict) -> str:
                      f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
                      f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle"
                      f"{spread}.")
-    lines += ["", "Figures: eigenvalues.png (cf. paper Fig. 6), activations.png, "
-              "geometric_functions.png (Figs. 1-2), fourbar.png, sweep_force_length_*.png, "
-              "sweeps_uncertain_parameters.png, activation_regions.png, "
-              "floquet_multipliers.png, perturbations.png.", ""]
-    return "\n".join(lines)
+    lines.append("")
+    keys = list(d["parameters"])
+    info = {}
+    for key in keys:
+        v = d["variants"][key]
+        info.update(Model(v["knee"], v["flexor"]).parameter_info)
+    table = values_table({d["variants"][key]["label"]: d["parameters"][key] for key in keys},
+                         info)
+    return document("kneestab compare: four model variants", h["statement"], "\n".join(lines),
+                    _figures(d), table, command=command, formats=formats)
 
 
 def _perturbation_rows(label: str, perturbations: list) -> list[str]:
     rows = []
     for p in perturbations:
         factor = p["factor_per_cycle"]
-        back = "no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s"
-        note = p["failure"].split(": ", 1)[-1] if p["failure"] else ""
+        back = ("no" if not p["returned"] else f"{p['time_to_return_s']:.2f} s")
+        note = failure_sentence(p["failure"], "the perturbed motion")
+        back = "no (simulation stopped)" if note else back
         factor = "—" if factor is None or factor != factor else f"{factor:.3g}"  # None: JSON
         rows.append(f"| {label} | {p['perturbation']} | {1000 * p['peak_deviation_m']:.3g} | "
                     f"{factor} | {back} | {note} |")
@@ -183,7 +273,8 @@ def _cycle_markdown(d: dict) -> list[str]:
         flo = c.get("floquet")
         mus = ("—" if flo is None else
                ", ".join(f"{complex(a, b):.3g}".strip("()") for a, b in flo["multipliers"]))
-        verdict = ("no verdict: " + c["errors"].get("floquet", c["errors"].get("course", ""))
+        verdict = ("no verdict: " + failure_sentence(c["errors"].get(
+                       "floquet", c["errors"].get("course", "")), "the cycle")
                    if flo is None else ("stable" if flo["stable"] else "unstable")
                    + f" (ρ = {flo['spectral_radius']:.3g})")
         minimal = c["course_minimal_fraction"]
@@ -198,6 +289,12 @@ def _cycle_markdown(d: dict) -> list[str]:
               "note |", "|---|---|---:|---:|---|---|"]
     for v in d["variants"].values():
         lines += _perturbation_rows(v["label"], (v["cycle"] or {}).get("perturbations", []))
+    failed = [(v["label"], step, why) for v in d["variants"].values()
+              for step, why in ((v["cycle"] or {}).get("errors") or {}).items()]
+    if failed:
+        lines += ["", "Not computed:", ""]
+        lines += [f"- {label}, {step}: {failure_sentence(why, 'the simulation')}."
+                  for label, step, why in failed]
     if any((v["cycle"] or {}).get("effort_comparison") for v in d["variants"].values()):
         lines += _effort_markdown(d)
     lines += ["", "Parameter sensitivities of the largest real eigenvalue over the cycle (minimal "
@@ -217,15 +314,18 @@ def _cycle_markdown(d: dict) -> list[str]:
 
 
 #: the files write_report may write (the CLI's --out check and --overwrite use them)
-FILES = ("compare.json", "compare.md", "samples_*.csv", "eigenvalues.png", "activations.png",
-         "geometric_functions.png", "fourbar.png", "activation_regions.png",
-         "floquet_multipliers.png", "perturbations.png", "sweeps_uncertain_parameters.png",
-         "sweep_force_length_*.png")
+FILES = ("compare.json", "compare.md", "compare.html", "samples_*.csv",
+         *(f"{name}.{fmt}" for name in (
+             "eigenvalues", "activations", "geometric_functions", "fourbar",
+             "activation_regions", "floquet_multipliers", "perturbations",
+             "sweeps_uncertain_parameters", "sweep_force_length_*") for fmt in FORMATS))
 
 
-def write_report(comparison, out) -> dict:
-    """Write compare.json, compare.md and the figures into ``out``; returns their paths."""
-    d = comparison.to_dict()
+def write_report(comparison, out, *, formats=None, command: str | None = None) -> dict:
+    """Write compare.json, compare.md, compare.html, the per-variant samples and the figures
+    in ``formats`` (png, svg, pdf; default png) into ``out``; returns their paths.
+    ``command``: the command line that made the report, said in it."""
+    d = _data(comparison)
     knees = {v.knee: v.model for v in comparison.variants}    # one model per knee
     figures = {
         "eigenvalues": eigenvalue_figure(comparison),
@@ -248,4 +348,6 @@ def write_report(comparison, out) -> dict:
     samples = {f"samples_{v.knee}_{v.flexor}": write_samples_csv(
         v.result, Path(out) / f"samples_{v.knee}_{v.flexor}.csv")
         for v in comparison.variants + comparison.checks}
-    return {**samples, **write_bundle(out, "compare", d, _markdown(d), figures)}
+    text = _markdown(d, command=command, formats=formats)
+    return {**samples, **write_bundle(out, "compare", d, text, figures, formats=formats,
+                                      command=command)}

@@ -9,6 +9,7 @@ influence of co-activation. ``trial_cycle`` takes the trajectory from a measured
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -175,7 +176,53 @@ class Comparison(Reported):
             reproduced = False
             text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
                     f"{listing} (the paper: only MCR bi). {best_text}")
-        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text}
+        margins = sorted({float(v.model.params["stiffness_margin"]) for v in self.variants})
+        zero = self.zero_margin
+        text += (f" Stiffness margin k = {' / '.join(f'{k:g}' for k in margins)} N/m (the net "
+                 "restoring stiffness asked of the minimal activations; k = 0 is the paper's "
+                 "Eq. 15-16 exactly). " + zero["statement"])
+        return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text,
+                "stiffness_margin_N_per_m": margins[0] if len(margins) == 1 else margins,
+                "zero_margin": zero}
+
+    @cached_property
+    def zero_margin(self) -> dict:
+        """The paper's exact minimal activations (``stiffness_margin`` k = 0, Eq. 15-16) on
+        the same trajectory, each variant re-evaluated: the fractions of the cycle stable,
+        feasible, stable and feasible, and on the stability boundary; which variants are
+        stable and feasible over the whole cycle, and whether the paper's headline holds.
+
+        At k = 0 a co-activating minimal solution lies on the boundary itself: m a2 =
+        Ee S - Ef B = 0, one zero eigenvalue, which the strict test a2 < 0 calls unstable
+        or stable by rounding alone. Those instants are counted as the paper counts them,
+        stable (Re λ <= 0), and their fraction is given: they have no margin at all."""
+        per, whole = {}, []
+        for v in self.variants:
+            r = v.model.with_params(stiffness_margin=0.0).evaluate(
+                self.X, self.V, self.FG, t=self.t)
+            ES, FB = r.Ee * r.S, r.Ef * r.B
+            boundary = r.feasible & (r.Ef > 0) & (np.abs(ES - FB) <= 1e-9 * (np.abs(ES)
+                                                                              + np.abs(FB)))
+            ok = r.feasible & (r.a1 < 0) & ((r.a2 < 0) | boundary)
+            per[v.label] = {"fraction_stable": float((r.stable | boundary).mean()),
+                            "fraction_feasible": float(r.feasible.mean()),
+                            "fraction_stable_and_feasible": float(ok.mean()),
+                            "fraction_on_boundary": float(boundary.mean()),
+                            "whole_cycle_stable_and_feasible": bool(ok.all())}
+            if ok.all():
+                whole.append(v.label)
+        whole.sort()
+        reproduced = None if len(self.variants) < len(PAPER_VARIANTS) else whole == ["MCR bi"]
+        fractions = ", ".join(f"{label} {x['fraction_stable_and_feasible']:.0%}"
+                              for label, x in per.items())
+        holds = {True: "the paper's headline holds at k = 0",
+                 False: "the paper's headline does not hold at k = 0",
+                 None: "(not all four variants compared)"}[reproduced]
+        statement = (f"At k = 0: stable and feasible {fractions} of the cycle (instants on the "
+                     "stability boundary a2 = 0 counted as stable); over the whole cycle: "
+                     f"{', '.join(whole) or 'none'}; {holds}.")
+        return {"stiffness_margin_N_per_m": 0.0, "variants": per, "whole_cycle_stable": whole,
+                "reproduced": reproduced, "statement": statement}
 
     def plot(self, kind: str = "eigenvalues"):
         """A figure of the comparison: ``"eigenvalues"`` (Re and Im of lambda over the cycle

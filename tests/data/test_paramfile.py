@@ -84,3 +84,23 @@ def test_provenance_must_be_a_table(tmp_path):
     path.write_text('{"parameters": {"m": 70}, "provenance": 3}')
     with pytest.raises(ParameterError, match=r"\[provenance\] must be a table"):
         read_params(path)
+
+
+def test_toml_carries_units_as_comments_and_reads_back(tmp_path):
+    """Issue 13 §2: every value of [parameters] and [legpress], and each ci_ interval of
+    [provenance], has its unit as a comment; tomllib ignores them (the round trip holds)."""
+    import tomllib
+    params = {"fiso_e": 3000.0, "vmax_e": 0.75, "m": 70.0, "flexion_opt_e": 1.0,
+              "fecc_e": 1.5}
+    path = write_params(tmp_path / "p.toml", params, legpress={"activation_rate": 7.0},
+                        provenance={"source": "test", "ci_fiso_e": [2900.0, 3100.0],
+                                    "held": []}, comment="a comment")
+    text = path.read_text()
+    for line in ("fiso_e = 3000.0  # N", "vmax_e = 0.75  # m/s", "m = 70.0  # kg",
+                 "flexion_opt_e = 1.0  # rad", "fecc_e = 1.5  # 1",
+                 "activation_rate = 7.0  # 1/s", "ci_fiso_e = [  # N"):
+        assert line in text.splitlines(), line
+    assert 'source = "test"\n' in text                    # no unit where there is none
+    got, _ = read_params(path)
+    assert got == {**params, "activation_rate": 7.0}
+    assert tomllib.loads(text)["provenance"]["ci_fiso_e"] == [2900.0, 3100.0]
