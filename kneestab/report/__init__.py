@@ -21,6 +21,9 @@ from kneestab.report.compare_figures import (
 from kneestab.report.figures import (
     fourbar_figure,
     geometric_functions_figure,
+    hinge_knee_figure,
+    knee_figure,
+    knee_points,
     region_figure,
     save_figure,
     subplots,
@@ -36,6 +39,7 @@ __all__ = ["consistency_figure", "emg_figure", "write_analysis_report", "write_b
            "write_comparison_report", "activation_figure", "eigenvalue_figure",
            "multiplier_figure", "perturbation_figure", "regions_figure",
            "uncertain_sweeps_figure", "fourbar_figure", "geometric_functions_figure",
+           "hinge_knee_figure", "knee_figure", "knee_points",
            "region_figure", "save_figure", "subplots", "trajectory_figure", "legpress_figure",
            "write_fit_report", "Samples", "read_samples_csv", "write_samples_csv",
            "sweep_map_figure", "parameter_table"]

@@ -26,9 +26,8 @@ from kneestab.config import VERSION
 from kneestab.errors import InputError
 from kneestab.report.figures import save_figure
 from kneestab.report.html import markdown_to_html
+from kneestab.report.style import DPI  # resolution of report figures (PNG), one home
 
-#: resolution of report figures (PNG), dots per inch
-DPI = 300
 #: the figure formats a report can be written in; the first is the default
 FORMATS = ("png", "svg", "pdf")
 #: what the report says made it when no command line is given (the Python API)

@@ -20,7 +20,11 @@ from kneestab.report.compare_figures import (
     regions_figure,
     uncertain_sweeps_figure,
 )
-from kneestab.report.figures import fourbar_figure, geometric_functions_figure
+from kneestab.report.figures import (
+    fourbar_figure,
+    geometric_functions_figure,
+    hinge_knee_figure,
+)
 from kneestab.report.samples import write_samples_csv
 from kneestab.report.sweeps import sweep_map_figure
 
@@ -82,8 +86,12 @@ def _figures(d: dict) -> dict[str, str]:
     out = {"eigenvalues": "Re λ over the cycle for each variant (cf. the paper's Fig. 6)",
            "activations": "Minimal activations Ee, Ef over the cycle",
            "geometric_functions": "Geometric functions of the knee models (cf. Figs. 1-2)"}
+    if any(v["knee"] == "hinge" for v in variants):
+        out["hinge_knee"] = ("The hinge knee with patella, extensor and flexor paths, drawn "
+                             "from the model's kinematics (the paper's Fig. 1)")
     if any(v["knee"] == "mcr" for v in variants):
-        out["fourbar"] = "The four-bar knee (moving centre of rotation)"
+        out["fourbar"] = ("The four-bar knee with cruciate ligaments, patella, muscles and the "
+                          "ICR path (the paper's Fig. 2)")
     if all(v["cycle"] is not None for v in variants):
         out["activation_regions"] = "Stabilising activation regions over the cycle"
         out["floquet_multipliers"] = "Floquet multipliers of the simulated cycles"
@@ -316,7 +324,7 @@ def _cycle_markdown(d: dict) -> list[str]:
 #: the files write_report may write (the CLI's --out check and --overwrite use them)
 FILES = ("compare.json", "compare.md", "compare.html", "samples_*.csv",
          *(f"{name}.{fmt}" for name in (
-             "eigenvalues", "activations", "geometric_functions", "fourbar",
+             "eigenvalues", "activations", "geometric_functions", "hinge_knee", "fourbar",
              "activation_regions", "floquet_multipliers", "perturbations",
              "sweeps_uncertain_parameters", "sweep_force_length_*") for fmt in FORMATS))
 
@@ -332,6 +340,8 @@ def write_report(comparison, out, *, formats=None, command: str | None = None) -
         "activations": activation_figure(comparison),
         "geometric_functions": geometric_functions_figure(list(knees.values())),
     }
+    if "hinge" in knees:
+        figures["hinge_knee"] = hinge_knee_figure(knees["hinge"])
     if "mcr" in knees:
         figures["fourbar"] = fourbar_figure(knees["mcr"])
     if all(v.cycle is not None for v in comparison.variants):
