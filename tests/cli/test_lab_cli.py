@@ -70,12 +70,15 @@ def test_out_is_checked_first_and_stale_files_refused(tmp_path, capsys):
     out = tmp_path / "r"
     args = ("analyze", DEMO / "bends.csv", "--out", out)
     assert _run(capsys, *args)[0] == 0
+    written = sorted(p.name for p in out.iterdir())
     mine = out / "notes.txt"
     mine.write_text("the user's own file")
     first = (out / "analysis.json").stat().st_mtime_ns
     status, _, stderr = _run(capsys, *args)
-    assert status == 2 and stderr.startswith(f"kneestab: error: --out {out}: holds 6 file(s) of "
-                                             "an earlier run (analysis.json, analysis.md")
+    assert status == 2 and stderr.startswith(
+        f"kneestab: error: --out {out}: holds {len(written)} file(s) of an earlier run "
+        f"({', '.join(written[:6])}")
+    assert "notes.txt" not in stderr
     assert "--overwrite" in stderr and (out / "analysis.json").stat().st_mtime_ns == first
     (out / "emg.png").unlink()              # a file of the earlier run may be missing
     assert _run(capsys, *args, "--overwrite")[0] == 0
