@@ -84,7 +84,9 @@ class Progress:
     def _draw(self, stream, done: int, total: int, text: str) -> None:
         global _active
         from tqdm import tqdm
-        width = shutil.get_terminal_size((100, 24)).columns - 32
+        # the bar's fixed part " 100%|############| [00:00<00:00]" is 33 characters; one
+        # more keeps the line off the last column, where a terminal would wrap it
+        width = shutil.get_terminal_size((100, 24)).columns - 34
         first = text.splitlines()[0] if text else ""
         desc = first if len(first) <= width else first[:max(10, width - 1)] + "…"
         if self.bar is None:

@@ -103,7 +103,8 @@ def test_the_leg_press_fit_reports_its_iterations():
     assert any(m.startswith("leg-press fit of 1 trial(s): iteration ") for _, _, m in calls)
 
 
-def test_a_bar_on_a_terminal_lines_elsewhere():
+def test_a_bar_on_a_terminal_lines_elsewhere(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "160")   # the bar cuts its text to the terminal's width
     steps = [(0, 100, "HJ mono (1/4): sweeps"), (10, 100, "HJ mono (1/4): Floquet optimum"),
              (10, 100, "HJ mono (1/4): Floquet optimum: IPOPT iteration 3"),
              (60, 100, "HJ bi (2/4): sweeps"), (100, 100, "done")]
@@ -114,6 +115,12 @@ def test_a_bar_on_a_terminal_lines_elsewhere():
     drawn = term.getvalue()
     assert "\r" in drawn and "%|" in drawn                   # tqdm, rewritten in place
     assert "compare: HJ mono (1/4): Floquet optimum: IPOPT iteration 3" in drawn
+    monkeypatch.setenv("COLUMNS", "60")
+    narrow = FakeTerminal()
+    with _bar.Progress("compare", stream=narrow, quiet=False, interval=0) as bar:
+        for call in steps:
+            bar(*call)
+    assert max(len(line) for line in narrow.getvalue().split("\r")) <= 60
     plain = io.StringIO()
     with _bar.Progress("compare", stream=plain, quiet=False) as bar:
         for call in steps:
