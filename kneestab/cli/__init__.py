@@ -29,8 +29,8 @@ SUBCOMMANDS = (
     ("build", build, "compile every variant's kernels and dynamics (once, into the cache)",
      None),
     ("params", params, "table of parameters, defaults, units, sources", None),
-    ("compare", compare, "the four variants of the paper and why they fail (about 11 min "
-     "on 2 cores; 1 min with --no-optimum)", None),
+    ("compare", compare, "the four variants of the paper and why they fail (about 6 min "
+     "on 2 cores; under 1 min with --no-optimum)", None),
     ("demo", demo, "the whole method on the shipped synthetic subject: fit -> analyze -> "
      "compare", None),
     ("analyze", analyze, "stability and EMG agreement of a measured knee-bend trial",

@@ -12,10 +12,11 @@ from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 LABEL = "compare"
 #: measured on the project's 2-core machine with the defaults (600 samples, all four
-#: variants): 11.3 min in all, 10.4 min of it the Floquet optima (README)
-NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on a 2-core machine at "
-                   "600 samples: 36 s for HJ bi, 52 s HJ mono, 2 min MCR mono, 7 min MCR "
-                   "bi, 10 of the comparison's 11 min; without it about 1 min)")
+#: variants): 6.1 min in all on an idle machine, 5.4 min of it the Floquet optima (11.3 min
+#: in a run while the machine was shared) (README)
+NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on an idle 2-core "
+                   "machine at 600 samples: 28 s for HJ bi, 45 s HJ mono, 100 s MCR mono, "
+                   "2.5 min MCR bi, 5.4 of the comparison's 6.1 min; without it under 1 min)")
 #: the columns of --trajectory, with their units
 TRAJECTORY_COLUMNS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
 
