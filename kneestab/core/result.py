@@ -111,9 +111,8 @@ class Result(Reported):
         """The trajectory, geometric functions, activations and Re(lambda) over the cycle
         (``kneestab.report.trajectory_figure``; keyword arguments are passed on).
 
-        plot() is a convenience for notebooks; the report package is imported only when it
-        is called, so core stays matplotlib-free at import (the layering test allows imports of
-        ``kneestab.report`` inside functions named ``plot`` only).
+        A notebook convenience: kneestab.report is imported only when it is called (the one
+        exception of the layering test), so importing this module loads no matplotlib.
 
         Returns
         -------

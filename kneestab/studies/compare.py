@@ -230,9 +230,8 @@ class Comparison(Reported):
         ``"activations"`` (the minimal Ee, Ef; ``activation_figure``) or ``"regions"``
         (the stabilising activation regions; ``regions_figure``).
 
-        plot() is a convenience for notebooks; the report package is imported only when it
-        is called, so studies stay matplotlib-free at import (the layering test allows imports of
-        ``kneestab.report`` inside functions named ``plot`` only).
+        A notebook convenience: kneestab.report is imported only when it is called (the one
+        exception of the layering test), so importing this module loads no matplotlib.
 
         Returns
         -------

@@ -227,9 +227,8 @@ class SweepResult(Reported):
         """A heat map of a 2-D grid or a line plot of a 1-D sweep
         (``kneestab.report.sweep_map_figure``).
 
-        plot() is a convenience for notebooks; the report package is imported only when it
-        is called, so studies stay matplotlib-free at import (the layering test allows imports of
-        ``kneestab.report`` inside functions named ``plot`` only).
+        A notebook convenience: kneestab.report is imported only when it is called (the one
+        exception of the layering test), so importing this module loads no matplotlib.
 
         Returns
         -------

@@ -108,11 +108,14 @@ def results():
     return out
 
 
-@pytest.mark.parametrize("name", ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet",
-                                  "Simulation", "Response", "SweepResult", "Sensitivity",
-                                  "CycleStudy", "Comparison", "VariantComparison", "Analysis",
-                                  "LegPressFit", "TrialFit", "Kinematics", "ForceConsistency",
-                                  "Agreement", "OptimalActivations"])
+#: one of each result class, as the ``results`` fixture builds them
+RESULTS = ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet", "Simulation",
+           "Response", "SweepResult", "Sensitivity", "CycleStudy", "Comparison",
+           "VariantComparison", "Analysis", "LegPressFit", "TrialFit", "Kinematics",
+           "ForceConsistency", "Agreement", "OptimalActivations"]
+
+
+@pytest.mark.parametrize("name", RESULTS)
 def test_protocol(results, name):
     obj = results[name]
     assert isinstance(obj, Reported) and type(obj).__name__.endswith(name)
@@ -125,11 +128,7 @@ def test_protocol(results, name):
     assert "\n" not in shown and len(shown) < 400 and "array(" not in shown, shown
 
 
-@pytest.mark.parametrize("name", ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet",
-                                  "Simulation", "Response", "SweepResult", "Sensitivity",
-                                  "CycleStudy", "Comparison", "VariantComparison", "Analysis",
-                                  "LegPressFit", "TrialFit", "Kinematics", "ForceConsistency",
-                                  "Agreement", "OptimalActivations"])
+@pytest.mark.parametrize("name", RESULTS)
 def test_html_repr(results, name):
     """A small, well-formed table headed by the class name; no array dumps, no raw text."""
     obj = results[name]
