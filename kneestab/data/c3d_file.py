@@ -36,7 +36,8 @@ def _labels(params, group) -> list[str]:
     return [str(s).strip() for s in out]
 
 
-def _plates_used(params) -> int:
+def plates_used(params) -> int:
+    """Force platforms in the file (FORCE_PLATFORM:USED; 0 if absent)."""
     if "FORCE_PLATFORM" not in params:
         return 0
     used = np.ravel(np.asarray(param_value(params, "FORCE_PLATFORM", "USED", []), dtype=float))
@@ -249,7 +250,7 @@ def c3d_analogs(data: C3DData, n_frames: int) -> _Analogs:
 def auto_force(path, params, an: _Analogs, candidates, what: str) -> str:
     """force="auto": "platform" if the file has one, else the first analog channel with one
     of the ``candidates`` labels."""
-    if _plates_used(params) > 0:
+    if plates_used(params) > 0:
         return "platform"
     hits = [lab for lab in candidates if _match_label(an.labels, lab)]
     if not hits:
@@ -261,30 +262,40 @@ def auto_force(path, params, an: _Analogs, candidates, what: str) -> str:
 
 def c3d_platform(data: C3DData, an: _Analogs, platform, what: str) -> np.ndarray:
     """Force (N, lab frame, 3 x analog samples) of force platform ``platform`` (1-based)."""
+    return c3d_plates_sum(data, an, [platform], what)
+
+
+def c3d_plates_sum(data: C3DData, an: _Analogs, plates, what: str) -> np.ndarray:
+    """Force (N, lab frame, 3 x analog samples) summed over the force platforms ``plates``
+    (1-based): the whole ground reaction force when each foot stands on its own plate.
+    ezc3d computes every platform in one call, made once here."""
     path = data.path
     if not an.n:
         raise TrialError(f"has no analog data, so no force platform; the {what} is required",
                          file=path)
-    used = _plates_used(data.params)
+    used = plates_used(data.params)
     if used < 1:
         raise TrialError(f"has no force platform (FORCE_PLATFORM:USED = 0); give the {what} "
                          f"as force=<analog label>; analog labels: {an.listing}", file=path)
-    if not 1 <= int(platform) <= used:
-        raise TrialError(f"platform {platform} requested, but the file has {used} force "
-                         "platform(s) (numbered from 1)", file=path)
+    for platform in plates:
+        if not 1 <= int(platform) <= used:
+            raise TrialError(f"platform {platform} requested, but the file has {used} force "
+                             "platform(s) (numbered from 1)", file=path)
     ezc3d = import_ezc3d()
     try:
-        plates = ezc3d.ezc3d.ForcePlatforms(data.c3d.c3d_swig).forcePlatforms()
-        plate = ezc3d.c3d.PlatForm(plates[int(platform) - 1])
+        every = ezc3d.ezc3d.ForcePlatforms(data.c3d.c3d_swig).forcePlatforms()
+        chosen = {p: ezc3d.c3d.PlatForm(every[int(p) - 1]) for p in plates}
     except Exception as exc:
-        raise TrialError(f"force platform {platform} cannot be read "
+        raise TrialError(f"force platform(s) {', '.join(map(str, plates))} cannot be read "
                          f"({type(exc).__name__}: {exc})", file=path) from None
-    f_scale = unit_factor(path, plate["unit_force"], FORCE_UNITS, "force platform",
-                          f"platform {platform}", "n")
-    force = np.asarray(plate["force"], dtype=float) * f_scale
+    total = 0.0
+    for p, plate in chosen.items():
+        f_scale = unit_factor(path, plate["unit_force"], FORCE_UNITS, "force platform",
+                              f"platform {p}", "n")
+        total = total + np.asarray(plate["force"], dtype=float) * f_scale
     if data.cut:  # ezc3d computes the plates over the whole file
-        force = force[:, data.cut[0] * an.ratio:data.cut[1] * an.ratio]
-    return force
+        total = total[:, data.cut[0] * an.ratio:data.cut[1] * an.ratio]
+    return total
 
 
 def c3d_analog_force(data: C3DData, an: _Analogs, force) -> tuple[np.ndarray, str]:
@@ -346,13 +357,3 @@ def crop(data: C3DData, start: float | None, end: float | None) -> C3DData:
     return C3DData(data.path, data.c3d, data.params, data.pts[:, :, i0:i1], residuals, analogs,
                    data.first_frame + i0, (base + i0, base + i1))
 
-
-def plates_used(params) -> int:
-    """Force platforms in the file (FORCE_PLATFORM:USED; 0 if absent)."""
-    return _plates_used(params)
-
-
-def c3d_plates_sum(data: C3DData, an: _Analogs, plates, what: str) -> np.ndarray:
-    """Force (N, lab frame, 3 x analog samples) summed over the force platforms ``plates``
-    (1-based): the whole ground reaction force when each foot stands on its own plate."""
-    return sum(c3d_platform(data, an, p, what) for p in plates)
