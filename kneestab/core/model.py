@@ -16,6 +16,7 @@ from kneestab._validate import (
     known_name,
     positive,
 )
+from kneestab.core.parameter_space import plausible_range
 from kneestab.core.result import Result
 from kneestab.errors import InputError, KernelError, ParameterError, RangeError
 from kneestab.kernels import artefacts, backend_for, threads_for
@@ -43,19 +44,6 @@ INPUT_BOUNDS = {"V": ("m/s", 1e6, "1000 km/s"),
 #: leaves float64, NaN in S; a hinge flexor path of kof, kuf = 4e-297 m: NaN in Gf). Positive
 #: ratios may be tiny: hip_knee_ratio -> 0 is the monoarticular flexor.
 PARAMETER_FACTOR = 1e6
-#: plausible values for a human leg (SI), quoted when a parameter is refused: the parameter
-#: space's box (lengths: gait2392, KneeExt; forces: 2 x quadriceps 11-13 kN plus hip extensors,
-#: Narici 1992; 2 x gait2392 hamstrings; pmax = rho fiso vmax with rho 0.06-0.20 at the
-#: default fiso and vmax; optimum flexions: Hoy 1990, torque peaks at 60-80 deg)
-PLAUSIBLE = {"m": (55.0, 95.0), "lo": (0.38, 0.50), "lu": (0.38, 0.48),
-             "fiso_e": (12e3, 30e3), "vmax_e": (0.5, 1.2), "pmax_e": (864.0, 2880.0),
-             "lopt_e": (0.07, 0.12), "flexion_opt_e": (math.radians(40), math.radians(100)),
-             "fiso_f": (3e3, 10e3), "vmax_f": (0.6, 1.5), "pmax_f": (360.0, 1200.0),
-             "lopt_f": (0.07, 0.20), "flexion_opt_f": (math.radians(20), math.radians(90)),
-             "r": (0.045, 0.065), "ku": (0.05, 0.10), "kuf": (0.02, 0.06),
-             "trochlea_radius": (0.035, 0.055)}
-
-
 @dataclass(frozen=True)
 class ParameterInfo:
     """A model parameter as the derivations describe it (generated metadata)."""
@@ -210,8 +198,8 @@ class Model:
             bound, factor = f"{name} >= {scale / PARAMETER_FACTOR:g}{unit}", 1 / PARAMETER_FACTOR
         else:
             return
-        lo, hi = PLAUSIBLE.get(name, (None, None))
-        typical = (f"plausible for a human leg: {lo:g}-{hi:g}{unit}" if lo is not None
+        box = plausible_range(name)
+        typical = (f"plausible for a human leg: {box[0]:g}-{box[1]:g}{unit}" if box
                    else f"default {info.default:g}{unit}")
         among = f"the parameters in {info.unit}" if unit else "the dimensionless parameters"
         raise ParameterError(f"parameter {name} = {value:g}{unit} fits no leg: {bound} "
