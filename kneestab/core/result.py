@@ -9,6 +9,14 @@ from kneestab.errors import InputError
 
 #: units of the kernel inputs (and of ``t``); every output's unit is in the generated metadata
 INPUT_UNITS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
+#: |a2| at most this fraction of its terms (|Ee S| + |Ef B|)/m is "marginal": on the stability
+#: boundary within rounding. The paper's case-1 minimum (stiffness_margin = 0) has a2 = 0
+#: exactly, which the kernels compute from Ee S - Ef B with Ee and Ef themselves solved from
+#: Eq. 1: a difference of terms some 1e4 N/m each, rounded to ~1e-16 of them per operation
+#: (measured |a2| / terms <= 8e-17 at k = 0 on the four variants' default bends)
+MARGINAL_TOLERANCE = 1e-9
+#: the three verdicts, in the order of their codes 0, 1, 2 (``Result.verdict_code``)
+VERDICTS = ("unstable", "marginal", "stable")
 
 
 class Result(Reported):
@@ -62,6 +70,36 @@ class Result(Reported):
 
     def __len__(self):
         return self.X.size
+
+    @property
+    def verdict_code(self) -> np.ndarray:
+        """Per sample 2 stable, 1 marginal, 0 unstable (``VERDICTS``; Eq. 13 with a tolerance).
+
+        Stable: a1 < 0 and a2 < -tol; marginal: a1 <= 0 and |a2| <= tol; unstable otherwise,
+        with tol = MARGINAL_TOLERANCE (|Ee S| + |Ef B|)/m, the rounding of Eq. 14's terms.
+        ``stable`` is the kernels' strict a1 < 0 and a2 < 0, which flips by rounding alone on
+        the boundary a2 = 0 (the paper's case-1 minimum); the verdict does not.
+        """
+        if "verdict_code" not in self._fields:
+            m = self.model.params["m"]
+            with np.errstate(invalid="ignore"):  # NaN where unsolvable: unstable
+                tol = MARGINAL_TOLERANCE * (np.abs(self.Ee * self.S)
+                                            + np.abs(self.Ef * self.B)) / m
+                a1, a2 = self.a1, self.a2
+                code = np.where((a1 < 0) & (a2 < -tol), 2,
+                                np.where((a1 <= 0) & (np.abs(a2) <= tol), 1, 0))
+            self._fields["verdict_code"] = code.astype(np.int8)
+        return self._fields["verdict_code"]
+
+    @property
+    def verdict(self) -> np.ndarray:
+        """Per sample "stable", "marginal" or "unstable" (``verdict_code``)."""
+        return np.asarray(VERDICTS)[self.verdict_code]
+
+    @property
+    def marginal(self) -> np.ndarray:
+        """Samples on the stability boundary within rounding (``verdict_code`` 1)."""
+        return self.verdict_code == 1
 
     @property
     def names(self) -> list[str]:
@@ -129,6 +167,7 @@ class Result(Reported):
         return {
             "samples": len(self),
             "fraction_stable": float(self.stable.mean()),
+            "fraction_marginal": float(self.marginal.mean()),
             "fraction_feasible": float(self.feasible.mean()),
             "fraction_stable_and_feasible": float(ok.mean()),
             "fraction_case": {c: float((self.case == c).mean()) for c in (1, 2, 3, 4)},

@@ -63,7 +63,8 @@ class VariantComparison(Reported):
 
     @property
     def ok(self) -> np.ndarray:
-        return self.result.stable & self.result.feasible
+        """Samples stable (the three-way verdict, not marginal) with feasible activations."""
+        return (self.result.verdict_code == 2) & self.result.feasible
 
     @property
     def whole_cycle(self) -> bool:
@@ -114,7 +115,8 @@ class VariantComparison(Reported):
             "label": self.label, "knee": self.knee, "flexor": self.flexor,
             "fraction_both_eigenvalues_negative": float((self.result.eig.real < 0).all(1).mean()),
             "fraction_feasible": s["fraction_feasible"],
-            "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
+            "fraction_stable_and_feasible": float(self.ok.mean()),
+            "fraction_marginal": s["fraction_marginal"],
             "whole_cycle_stable_and_feasible": self.whole_cycle,
             "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],
             "Ee_range_feasible": finite_range(self.result.Ee[self.result.feasible]),
@@ -194,17 +196,16 @@ class Comparison(Reported):
 
         At k = 0 a co-activating minimal solution lies on the boundary itself: m a2 =
         Ee S - Ef B = 0, one zero eigenvalue, which the strict test a2 < 0 calls unstable
-        or stable by rounding alone. Those instants are counted as the paper counts them,
-        stable (Re λ <= 0), and their fraction is given: they have no margin at all."""
+        or stable by rounding alone. Those instants are the result's "marginal" verdict
+        (``Result.verdict``); they are counted as the paper counts them, stable (Re λ <= 0),
+        and their fraction is given: they have no margin at all."""
         per, whole = {}, []
         for v in self.variants:
             r = v.model.with_params(stiffness_margin=0.0).evaluate(
                 self.X, self.V, self.FG, t=self.t)
-            ES, FB = r.Ee * r.S, r.Ef * r.B
-            boundary = r.feasible & (r.Ef > 0) & (np.abs(ES - FB) <= 1e-9 * (np.abs(ES)
-                                                                              + np.abs(FB)))
-            ok = r.feasible & (r.a1 < 0) & ((r.a2 < 0) | boundary)
-            per[v.label] = {"fraction_stable": float((r.stable | boundary).mean()),
+            boundary = r.marginal & r.feasible
+            ok = r.feasible & (r.verdict_code > 0)
+            per[v.label] = {"fraction_stable": float((r.verdict_code > 0).mean()),
                             "fraction_feasible": float(r.feasible.mean()),
                             "fraction_stable_and_feasible": float(ok.mean()),
                             "fraction_on_boundary": float(boundary.mean()),
@@ -218,8 +219,8 @@ class Comparison(Reported):
         holds = {True: "the paper's headline holds at k = 0",
                  False: "the paper's headline does not hold at k = 0",
                  None: "(not all four variants compared)"}[reproduced]
-        statement = (f"At k = 0: stable and feasible {fractions} of the cycle (instants on the "
-                     "stability boundary a2 = 0 counted as stable); over the whole cycle: "
+        statement = (f"At k = 0: stable and feasible {fractions} of the cycle (instants "
+                     "marginal, on the stability boundary a2 = 0, counted as stable); over the whole cycle: "
                      f"{', '.join(whole) or 'none'}; {holds}.")
         return {"stiffness_margin_N_per_m": 0.0, "variants": per, "whole_cycle_stable": whole,
                 "reproduced": reproduced, "statement": statement}
