@@ -1,6 +1,6 @@
 """kneestab: can muscles alone stabilise a knee bend? (Wagner & Blickhan 2003)
 
-Subcommands: build, params, demo, compare, analyze, fit, simulate-legpress, derive
+Subcommands: build, params, demo, compare, explore, analyze, fit, simulate-legpress, derive
 (also ``python -m kneestab``). Errors end with a one-line message and exit status 2;
 ``--debug`` shows the traceback. Long work shows its progress on stderr (a bar on a
 terminal, one line per step elsewhere); ``--quiet`` silences it.
@@ -18,6 +18,7 @@ from kneestab.cli import (
     compare,
     demo,
     derive,
+    explore,
     fit,
     params,
     simulate_legpress,
@@ -31,6 +32,8 @@ SUBCOMMANDS = (
     ("params", params, "table of parameters, defaults, units, sources", None),
     ("compare", compare, "the four variants of the paper and why they fail (about 6 min "
      "on 2 cores; under 1 min with --no-optimum)", None),
+    ("explore", explore, "the paper's question across a parameter space (study file; "
+     "Dask: a local cluster or --scheduler; resumable)", None),
     ("demo", demo, "the whole method on the shipped synthetic subject: fit -> analyze -> "
      "compare", None),
     ("analyze", analyze, "stability and EMG agreement of a measured knee-bend trial",

@@ -1,0 +1,131 @@
+"""kneestab explore: the paper's question across a parameter space, on Dask.
+
+``kneestab explore STUDY.toml`` reads and checks the study (before any work), starts a local
+Dask cluster (one worker process per core) or connects to ``--scheduler``, screens every
+parameter set of the study in chunks, stores the rows in ``--out``/rows as they come (Parquet),
+and writes the report (explore.md, .html, .json and figures) from the stored rows. Run again
+with the same study and ``--out``, it resumes where it stopped; ``--report-only`` rewrites the
+report from what is stored. ``kneestab explore --example`` prints a study file to start from.
+"""
+from __future__ import annotations
+
+import sys
+
+from kneestab.cli._bar import Progress, note
+from kneestab.cli._out import command_line
+
+LABEL = "explore"
+
+
+def add_arguments(parser) -> None:
+    """The options of ``kneestab explore``."""
+    parser.add_argument("study", nargs="?", help="study file (TOML; --example prints one)")
+    parser.add_argument("--out", default="out/explore",
+                        help="the study's folder: its rows (Parquet) and report; an "
+                        "interrupted study run again into it resumes")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the rows of another study stored in --out")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on the Dask cluster of this scheduler (tcp://host:8786; "
+                        "e.g. dask-jobqueue's cluster.scheduler_address) instead of a local "
+                        "one")
+    parser.add_argument("--workers", type=int,
+                        help="worker processes of the local cluster (default: one per core)")
+    parser.add_argument("--no-dashboard", action="store_true",
+                        help="no Dask dashboard for the local cluster (default: served at "
+                        "http://127.0.0.1:8787/status, or another free port)")
+    parser.add_argument("--stop-after", type=int, metavar="CHUNKS",
+                        help="compute at most this many chunks now (run again to go on)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="write the report from the stored rows, computing nothing")
+    parser.add_argument("--example", action="store_true",
+                        help="print an example study file and exit")
+    parser.add_argument("--format", action="extend", metavar="FORMAT",
+                        type=lambda text: text.split(","),
+                        help="figure format: png (300 dpi), svg or pdf (default png)")
+
+
+EXAMPLE = """\
+# kneestab explore study file: the four variants of the paper over the tier-A box
+name = "tier A"
+variants = ["hinge_mono", "hinge_bi", "mcr_mono", "mcr_bi"]
+method = "sobol"     # sobol | lhs | sobol_indices | morris | optimise
+sets = 4096          # parameter sets (a power of 2 keeps Sobol' points balanced)
+seed = 1
+samples = 200        # samples per cycle of the knee bend
+chunk = 256          # parameter sets per Dask task
+tier = "A"           # the plausibility tier the report's statistics are over (A, B, C)
+
+[parameters]
+box = true           # every coordinate of the tier-A box (kneestab.core.parameter_space)
+# fiso_e = [15000, 25000]                # absolute, SI
+# rho_e = {relative = [0.8, 1.2]}        # times the default
+# flexion_opt_e = {degrees = [40, 100]}  # an angle in degrees
+# lo = 0.45                              # fixed
+
+[trajectory]
+# frequency = [1.2, 1.5]
+
+[metrics]
+floquet = false      # Floquet spectral radius of the whole-cycle candidates
+
+[optimise]           # method = "optimise": the best set of one variant inside a tier
+variant = "mcr_bi"
+tier = "B"
+maxiter = 40
+popsize = 12
+"""
+
+
+def run(args) -> int:
+    """Run ``kneestab explore``; returns the exit status."""
+    from kneestab.errors import InputError
+    from kneestab.report.bundle import figure_formats
+    from kneestab.report.explore import write_report
+    from kneestab.studies.explore import explore, read_store_study, read_study
+    from kneestab.studies.explore.analysis import analyse
+    if args.example:
+        sys.stdout.write(EXAMPLE)
+        return 0
+    formats = figure_formats(args.format) if args.format else None
+    if args.report_only:
+        study = read_study(args.study) if args.study else read_store_study(args.out)
+    elif not args.study:
+        raise InputError("give a study file (kneestab explore --example prints one), or "
+                         "--report-only to report what --out holds")
+    else:
+        study = read_study(args.study)
+    if args.workers is not None and args.scheduler:
+        raise InputError("--workers sizes the local cluster; with --scheduler the cluster "
+                         "is the scheduler's")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers {args.workers}: give at least 1")
+    if not args.report_only:
+        if study.method == "optimise":
+            from kneestab.cli._out import prepare_out
+            from kneestab.report.explore import OPTIMUM_FILES, write_optimum_report
+            from kneestab.studies.explore.optimise import optimise
+            out = prepare_out(args.out, OPTIMUM_FILES, args.overwrite)
+            with Progress(LABEL) as progress:
+                best = optimise(study, scheduler=args.scheduler, workers=args.workers,
+                                dashboard=not args.no_dashboard, progress=progress)
+            paths = write_optimum_report(best, out, formats=formats, command=command_line())
+            print(best.statement())
+            print("report: " + ", ".join(str(p) for p in paths.values()))
+            return 0
+        with Progress(LABEL) as progress:
+            info = explore(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                           dashboard=not args.no_dashboard, overwrite=args.overwrite,
+                           progress=progress, stop_after=args.stop_after)
+        if info.dashboard:
+            note(f"explore: the Dask dashboard was at {info.dashboard}")
+        note(f"explore: {info.computed} chunk(s) computed, {info.resumed} found stored, "
+             f"{info.seconds:.1f} s on {info.workers} worker(s)")
+    analysis = analyse(args.out)
+    paths = write_report(analysis, args.out, formats=formats, command=command_line())
+    print(analysis.statement())
+    if not analysis.complete:
+        print(f"incomplete: {analysis.sets} of the study's sets are stored; run the same "
+              "command again to go on")
+    print("report: " + ", ".join(str(p) for p in paths.values()))
+    return 0

@@ -1,0 +1,141 @@
+"""Running a study on ``dask.distributed``: a local cluster by default, any cluster by address.
+
+The points are drawn here, once (``sampling``), split into chunks of ``study.chunk`` sets, and
+each chunk is one task (``screen.screen``: one ``with_params`` + ``evaluate`` per set and
+variant, so a task of 256 sets takes about a second and the scheduler's ~1 ms per task is
+noise). Workers load the compiled kernels through the per-user compile cache the first time a
+task needs them (compiled once per machine; a worker on a machine without them compiles under
+the cache's lock). Results come back here and are stored as they arrive (``store``), so a
+study interrupted at any point resumes with the chunks it lacks, and a worker lost mid-task
+costs only that task, which Dask runs again elsewhere; the store takes each chunk once.
+
+With no ``client`` and no ``scheduler``, a ``LocalCluster`` of one single-threaded worker
+process per core (processes, not threads: the kernels are called from Python, which holds the
+GIL between calls) is started and stopped around the study. ``scheduler="tcp://host:8786"``
+runs on an existing cluster, e.g. one started by dask-jobqueue on SLURM or PBS (README).
+"""
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass
+
+from kneestab._progress import ProgressFn, checked, report
+from kneestab.errors import InputError
+from kneestab.studies.explore.sampling import unit_points
+from kneestab.studies.explore.screen import columns, plausibility_columns, screen
+from kneestab.studies.explore.store import Store, open_store
+from kneestab.studies.explore.study import Study
+
+logger = logging.getLogger("kneestab")
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What a run did: chunks computed now and found stored, its time, where it ran."""
+    store: Store
+    computed: int
+    resumed: int
+    seconds: float
+    workers: int
+    dashboard: str | None
+
+    @property
+    def sets_per_second(self) -> float:
+        sets = sum(len(self.store.chunk_sets(i)) for i in range(self.computed))
+        return sets / self.seconds if self.seconds > 0 else float("nan")
+
+
+def explore(study: Study, out, *, client=None, scheduler: str | None = None,
+            workers: int | None = None, dashboard: bool = True, overwrite: bool = False,
+            progress: ProgressFn | None = None, stop_after: int | None = None,
+            _task=screen) -> RunInfo:
+    """Run ``study`` into the store at ``out`` (resuming it if it holds this study).
+
+    ``client``: a ``dask.distributed.Client`` to use; else ``scheduler`` (an address) to
+    connect to; else a ``LocalCluster`` of ``workers`` processes (default: one per core).
+    ``dashboard``: whether the local cluster serves Dask's dashboard (its link is logged and
+    in ``RunInfo.dashboard``). ``stop_after``: compute at most this many chunks now (the rest
+    on a later run). ``progress(done, total, message)`` counts parameter sets.
+    """
+    progress = checked(progress)
+    unit = unit_points(study)
+    plausibility = plausibility_columns(study.variants)
+    store = open_store(out, study, columns(study, plausibility), len(unit),
+                       overwrite=overwrite)
+    done = store.done()
+    todo = [i for i in range(store.chunks) if i not in done]
+    if stop_after is not None:
+        todo = todo[:max(0, int(stop_after))]
+    total = store.total_sets
+    sets_done = sum(len(store.chunk_sets(i)) for i in done)
+    start = time.perf_counter()
+    if not todo:
+        report(progress, total, total, "every chunk is stored already")
+        return RunInfo(store, 0, len(done), 0.0, 0, None)
+    with _connect(client, scheduler, workers, dashboard) as dask_client:
+        from dask.distributed import as_completed
+        n_workers = len(dask_client.scheduler_info().get("workers", {}))
+        link = dask_client.dashboard_link if dashboard else None
+        if link:
+            logger.info("explore: Dask dashboard at %s", link)
+        shared = dask_client.scatter(study, broadcast=True)
+        futures = {}
+        for index in todo:
+            sets = store.chunk_sets(index)
+            future = dask_client.submit(_task, shared, sets.start, unit[sets.start:sets.stop],
+                                        plausibility, key=f"kneestab-{study.digest[:12]}-"
+                                        f"chunk-{index}", retries=2)
+            futures[future] = index
+        report(progress, sets_done, total, f"{len(todo)} chunks on {n_workers} "
+               "worker(s)")
+        computed = 0
+        for future in as_completed(futures):
+            index = futures[future]
+            store.write(index, future.result())
+            future.release()
+            computed += 1
+            sets_done += len(store.chunk_sets(index))
+            rate = sets_done / max(time.perf_counter() - start, 1e-9)
+            report(progress, sets_done, total, f"chunk {index} stored "
+                   f"({computed}/{len(todo)}; {rate:.0f} sets/s)")
+    return RunInfo(store, computed, len(done), time.perf_counter() - start, n_workers, link)
+
+
+class _connect:
+    """The client to run on, as a context manager that closes only what it opened."""
+
+    def __init__(self, client, scheduler, workers, dashboard):
+        self.client, self.scheduler, self.workers = client, scheduler, workers
+        self.dashboard = dashboard
+        self._opened = []
+
+    def __enter__(self):
+        if self.client is not None:
+            return self.client
+        from dask.distributed import Client, LocalCluster
+        if self.scheduler:
+            try:
+                client = Client(self.scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise InputError(f"cannot reach the Dask scheduler at {self.scheduler} "
+                                 f"({exc}); is it running? (dask scheduler, or dask-jobqueue"
+                                 "'s cluster.scheduler_address)") from None
+            self._opened.append(client)
+            return client
+        n = self.workers if self.workers is not None else (os.cpu_count() or 1)
+        if n < 1:
+            raise InputError(f"workers = {n}: give at least 1")
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":8787" if self.dashboard else None,
+                               silence_logs=logging.ERROR)
+        self._opened.append(cluster)
+        client = Client(cluster)
+        self._opened.append(client)
+        return client
+
+    def __exit__(self, *exc):
+        for thing in reversed(self._opened):
+            thing.close()
+        return False
