@@ -44,6 +44,7 @@ REPO = BENCH.parent
 sys.path.insert(0, str(BENCH))
 sys.path.insert(1, str(REPO))  # derivations/ (the lambdify contender)
 
+import explore_bench  # noqa: E402
 import plain_c  # noqa: E402
 
 import kneestab  # noqa: E402
@@ -738,8 +739,11 @@ def main() -> int:
     build = run_full_build()
     log("reading a trial (CSV, C3D) ...")
     trial_io = run_trials()
+    log("parameter-space study on 1 and 2 Dask workers ...")
+    study = explore_bench.run_explore()
     text = report(contenders, best, memory, derive, cold, warm, sweep, simulation, build,
                   trial_io, time.perf_counter() - t_start)
+    text += "\n" + explore_bench.section(study)
     print(text)
     atomic_write_text(BENCH / "RESULTS.md", text)
     log(f"wrote {BENCH / 'RESULTS.md'}")
