@@ -17,6 +17,8 @@ from kneestab._validate import (
     positive,
 )
 from kneestab.core.parameter_space import plausible_range
+from kneestab.core.plausibility import Plausibility
+from kneestab.core.plausibility import plausibility as knee_plausibility
 from kneestab.core.result import Result
 from kneestab.errors import InputError, KernelError, ParameterError, RangeError
 from kneestab.kernels import artefacts, backend_for, threads_for
@@ -255,6 +257,21 @@ class Model:
         self._check_newton(out["newton_residual"], data["X"])
         _check_finite(out, data, nonfinite)
         return out
+
+    def plausibility(self, t=None, X=None, V=None, FG=None, *, point=None) -> Plausibility:
+        """Is this knee plausible over the bend? Its kinematic quantities (Fpt/Fq at 10 and
+        70 deg, the effective extensor arm over 10-45 deg and at 90 deg, the flexor arm
+        over 10-90 deg, the extensor's f_l at the top of the bend, the four-bar's ligaments)
+        beside their published bands, with a verdict per tier (A: parameters in the box,
+        B: and the kinematic bands, C: and f_l at the top >= 0.4): ``core.plausibility``.
+
+        The arguments are ``evaluate``'s trajectory, so ``model.plausibility(*knee_bend())``
+        works; only ``X`` is used (its largest value is the top of the bend). Without a
+        trajectory: the knee bend of ``point`` if it has trajectory coordinates, else the
+        default ``knee_bend()``. ``point``: the coordinates of ``parameter_space`` (tier A
+        then checks them too).
+        """
+        return knee_plausibility(self, X, point)
 
     @property
     def _kernels(self):

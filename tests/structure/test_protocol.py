@@ -99,6 +99,7 @@ def results():
         "Analysis": analysis.analyze(trial, mcr),
         "LegPressFit": fit, "TrialFit": fit.trials[0],
     }
+    out["Plausibility"] = mcr.plausibility(t, X, V, FG)
     out["VariantComparison"] = out["Comparison"].variants[0]
     out["Kinematics"] = out["Analysis"].kinematics
     out["ForceConsistency"] = out["Kinematics"].consistency
@@ -112,7 +113,7 @@ def results():
 RESULTS = ["Result", "ActivationRegion", "FloquetResult", "CycleFloquet", "Simulation",
            "Response", "SweepResult", "Sensitivity", "CycleStudy", "Comparison",
            "VariantComparison", "Analysis", "LegPressFit", "TrialFit", "Kinematics",
-           "ForceConsistency", "Agreement", "OptimalActivations"]
+           "ForceConsistency", "Agreement", "OptimalActivations", "Plausibility"]
 
 
 @pytest.mark.parametrize("name", RESULTS)
