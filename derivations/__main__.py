@@ -6,7 +6,8 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), the
-                       analytical conditions as LaTeX (one line, display blocks, mathtext)
+                       analytical conditions as LaTeX (one line, display blocks, mathtext),
+                       and why the conditions only other variants have are absent
   <variant>.tex        the analytical conditions as a LaTeX document (amsmath only)
   legpress_*.casadi    the leg-press identification model (interpreter only)
   legpress.json        its parameters and kernel outputs
@@ -86,6 +87,7 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) 
         "latex": conds["latex"],
         "latex_display": conds["display"],
         "mathtext": conds["mathtext"],
+        "conditions_unavailable": latex.unavailable(variant),
     }
 
 

@@ -1,4 +1,4 @@
-"""LaTeX of the analytical conditions of a variant, from the very expressions the kernels use.
+r"""LaTeX of the analytical conditions of a variant, from the very expressions the kernels use.
 
 Every condition is printed in three forms, all written into ``generated/<variant>.json`` (the
 runtime's ``kneestab.latex``); the display form also makes ``generated/<variant>.tex``:
@@ -11,7 +11,8 @@ runtime's ``kneestab.latex``); the display form also makes ``generated/<variant>
               conditions of a ``cases`` table continue on rows of their own;
 ``mathtext``  the subset matplotlib's mathtext renders (figure titles, notebook output): no
               environments (a ``cases`` table becomes ``\left\{ v_1 \ \mathrm{if}\ c_1; \dots
-              \right.``), ``\leq`` for ``\le``, ``\Vert`` for ``\lVert``.
+              \right.``), ``\leq`` for ``\le``, ``\Vert`` for ``\lVert``,
+              ``\Leftrightarrow`` for ``\iff``.
 
 Multi-letter labels are upright (``A_{\mathrm{ecc},e}``, ``f_{\mathrm{iso},e}``, ``v_{\max}``);
 the muscle indices ``e``, ``f`` and the paper's ``f_{me}``, ``l_{me}`` stay as the paper writes
@@ -32,9 +33,10 @@ from sympy.printing.latex import LatexPrinter
 
 from . import muscle
 from .program import Select
-from .variant import Ee_sym, Ef_sym, Variant, minimal_activations, table1_case
+from .variant import Ee_sym, Ef_sym, Variant, X, minimal_activations, table1_case
 
 FG, S, B, a1, a2, k = sp.symbols("F_G S B a_1 a_2 k_margin", real=True)
+dGf_dX = sp.Symbol("dGf_dX", real=True)   # printed G_f' (defined in the condition)
 
 FORMS = ("latex", "display", "mathtext")
 #: longest line of the .tex source (cut at spaces; in math a line end is a space)
@@ -118,7 +120,8 @@ class Printer(LatexPrinter):
 # --- width of LaTeX, for line breaking ---------------------------------------------------
 
 _TOKEN = re.compile(r"\\[A-Za-z]+|\\.|[{}^_]|[^\\{}^_]")
-_WIDE = {r"\quad": 2.0, r"\qquad": 4.0, r"\,": 0.3, r"\;": 0.4, r"\:": 0.35, r"\ ": 0.5}
+_WIDE = {r"\quad": 2.0, r"\qquad": 4.0, r"\iff": 4.0, r"\,": 0.3, r"\;": 0.4, r"\:": 0.35,
+         r"\ ": 0.5}
 _ZERO = {r"\left", r"\right", r"\mathrm", r"\biggl", r"\biggr", r"\operatorname", r"\text",
          r"\displaystyle"}
 _BINARY = set("+-=<>") | {r"\pm", r"\le", r"\leq", r"\geq", r"\ge", r"\wedge", r"\cdot"}
@@ -200,6 +203,7 @@ def mathtext(tex: str) -> str:
     """The few LaTeX tokens matplotlib's mathtext lacks, replaced by ones it has."""
     tex = re.sub(r"\\le(?![A-Za-z])", r"\\leq", tex)
     tex = re.sub(r"\\ge(?![A-Za-z])", r"\\geq", tex)
+    tex = re.sub(r"\\iff(?![A-Za-z])", r"\\Leftrightarrow", tex)
     return tex.replace(r"\lVert", r"\Vert").replace(r"\rVert", r"\Vert")
 
 
@@ -350,6 +354,41 @@ def specs(variant: Variant) -> dict[str, list]:
                                   r"B = " + ecc.doprint(B_ecc) + r",\quad",
                                   r"C = " + ecc.doprint(C_ecc)]
     out["hill_constants"] = hill_constants()
+    if variant.bi_condition.exists:
+        out["bi_condition"] = bi_condition(variant, g_e, g_f, fme, fmf)
+    return out
+
+
+def bi_condition(variant: Variant, g_e, g_f, fme, fmf) -> list:
+    """The biarticular flexor's condition (``variant.bi_condition``: its identities are
+    checked by ``variant.biarticular_condition``): d ln(Ge fme)/dX < d ln Gf/dX, the same with S and G_f', and
+    Eq. 15's case-1 denominator > 0 as ``minimal_activations`` forms it with the variant's
+    own B (its f_mf cancels when printed)."""
+    A = variant.abstract
+    B_bi = A.B.subs(A.fmf, fmf).subs(sp.Derivative(A.Gf, X), dGf_dX)
+    assert B_bi.free_symbols <= {fmf, dGf_dX} and not B_bi.atoms(sp.Function), B_bi
+    denominator = minimal_activations(FG, g_e * fme, g_f * fmf, S, B_bi, k,
+                                      guarded=False)["denominator"]
+    assert fmf not in denominator.free_symbols, denominator
+    return [r"\frac{\partial \ln (G_e f_{me})}{\partial X} < \frac{\mathrm{d} \ln G_f}"
+            r"{\mathrm{d} X}", r"\iff", sp.StrictLessThan(S / (g_e * fme), dGf_dX / g_f),
+            r"\iff", sp.StrictGreaterThan(denominator, 0),
+            r"\quad\text{for } G_e f_{me},\ G_f,\ G_f' = \mathrm{d} G_f/\mathrm{d} X > 0"]
+
+
+def unavailable(variant: Variant) -> dict[str, str]:
+    """name -> why a condition that other variants have does not exist for this one (the
+    runtime's errors quote it)."""
+    out = {}
+    cond = variant.bi_condition
+    if not cond.exists:
+        out["bi_condition"] = (
+            f"the {variant.flexor_name} flexor's force fmf varies with X and V, so "
+            "B = d(Gf fmf)/dX is not fmf dGf/dX and the flexor's strength does not cancel "
+            "from Eq. 15's case-1 denominator (its constants "
+            f"{', '.join(map(str, cond.flexor_symbols))} stay in it): the strength-free "
+            "condition d ln(Ge fme)/dX < d ln Gf/dX exists only for a flexor of constant "
+            "force (dfmf/dX = dfmf/dV = 0)")
     return out
 
 
@@ -357,13 +396,14 @@ def conditions(variant: Variant) -> dict[str, dict[str, str]]:
     """form -> name -> the condition (without math delimiters), for every form of ``FORMS``."""
     names = {prm.symbol: prm.latex for prm in variant.parameters}
     names[k] = r"k_{\mathrm{margin}}"
+    names[dGf_dX] = "G_f'"
     spec = specs(variant)
     return {form: {name: render(s, Printer(form, names)) for name, s in spec.items()}
             for form in FORMS}
 
 
 def wrap_source(line: str, limit: int = SOURCE_WIDTH) -> list[str]:
-    """A long source line cut at spaces (not at a control space ``\ ``) into lines of at
+    r"""A long source line cut at spaces (not at a control space ``\ ``) into lines of at
     most ``limit`` characters where possible: in math a line end is a space, so the
     typeset result is the same and the .tex stays readable."""
     words, out, current = re.split(r"(?<!\\) ", line), [], ""

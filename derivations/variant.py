@@ -62,6 +62,7 @@ class Variant:
         self.p = {prm.name: prm.symbol for prm in self.parameters}
         self.mus = {"e": muscle_symbols("e"), "f": muscle_symbols("f")}
         self.abstract = self._abstract()
+        self.bi_condition = biarticular_condition(self.abstract, self.p["stiffness_margin"])
         self.prepare = self._prepare()
         self.sample = self._sample()
         # parameter-only work of the sample kernel is done once, in prepare
@@ -354,4 +355,63 @@ def minimal_activations(FG, ext_gain, flex_gain, S, B, k, guarded):
         "Ee_symbol": Ee_sym,
         "solvable": has_extensor,
         "admissible": sp.Or(coactivate, Ee_alone * S + k <= 0),
+        "denominator": denominator,
     }
+
+
+@dataclass
+class BiarticularCondition:
+    """Eq. 15's case-1 denominator divided by the extensor gain, and what it reduces to.
+
+    ``exists``: the flexor's force is constant (dfmf/dX = dfmf/dV = 0) and its strength
+    cancels, leaving 1 - (d ln(Ge fme)/dX)/(d ln Gf/dX); otherwise ``flexor_symbols`` lists
+    the flexor's symbols that stay in the ratio."""
+    exists: bool
+    ratio: sp.Expr                 # (Ge fme - Gf fmf S/B)/(Ge fme)
+    log_extensor: sp.Expr          # d ln(Ge fme)/dX = S/(Ge fme)
+    log_flexor: sp.Expr            # d ln Gf/dX = (dGf/dX)/Gf
+    flexor_symbols: list
+
+
+def biarticular_condition(A: Abstract, k) -> BiarticularCondition:
+    """Where a stabilising co-activation can exist, derived from Eq. 1, 14 and 15.
+
+    With FG > 0 and a flexor that must co-activate (Ee S + k > 0, k >= 0), Eq. 14 needs
+    B > 0 and Ef >= (Ee S + k)/B; Eq. 1 then gives
+    Ee (Ge fme - Gf fmf S/B) >= FG + Gf fmf k/B > 0, so the case-1 denominator of Eq. 15
+    must be positive. For a flexor of constant force (the biarticular approximation,
+    dfmf/dX = dfmf/dV = 0) B = fmf dGf/dX and fmf cancels from the denominator:
+
+        (Ge fme - Gf fmf S/B)/(Ge fme) = 1 - (Gf/(dGf/dX)) S/(Ge fme)
+                                       = 1 - (d ln(Ge fme)/dX)/(d ln Gf/dX),
+
+    which with Ge fme > 0, Gf > 0 and dGf/dX > 0 (B > 0) is positive exactly where
+    d ln(Ge fme)/dX < d ln Gf/dX: a condition on the extensor and the knee geometry alone,
+    independent of the flexor's strength (fiso_f, vmax_f, pmax_f, its force-length factor).
+    It is necessary; whether the activations also stay <= 1 still depends on the strength.
+
+    The identities are checked here on the very expressions the kernels are built from (the
+    abstract S, B, fme, fmf and ``minimal_activations``); for a flexor whose force varies
+    with X or V the ratio is formed too and shown to keep the flexor's symbols.
+    """
+    Ge, Gf, fme, fmf, S, B = A.Ge, A.Gf, A.fme, A.fmf, A.S, A.B
+    ext_gain = Ge * fme
+    denominator = minimal_activations(FG, ext_gain, Gf * fmf, S, B, k,
+                                      guarded=False)["denominator"]
+    ratio = sp.expand(denominator / ext_gain)
+    log_extensor, log_flexor = sp.diff(sp.log(ext_gain), X), sp.diff(sp.log(Gf), X)
+    dGf = sp.Derivative(Gf, X)
+    assert sp.expand(log_extensor - S / ext_gain) == 0, "d ln(Ge fme)/dX = S/(Ge fme)"
+    assert sp.expand(log_flexor - dGf / Gf) == 0, "d ln Gf/dX = (dGf/dX)/Gf"
+    strength = fmf.free_symbols - {X, V}          # the flexor's curve constants
+    remaining = sorted(ratio.free_symbols & strength, key=str)
+    constant = sp.diff(fmf, X) == 0 and sp.diff(fmf, V) == 0
+    if constant:
+        assert sp.expand(B - fmf * dGf) == 0, "B = fmf dGf/dX"
+        assert sp.expand(ratio - (1 - Gf / dGf * S / ext_gain)) == 0, "denominator/(Ge fme)"
+        assert sp.expand(ratio * log_flexor - (log_flexor - log_extensor)) == 0, \
+            "denominator/(Ge fme) = 1 - (d ln(Ge fme)/dX)/(d ln Gf/dX)"
+        assert strength and not remaining, f"the flexor's strength stays in: {remaining}"
+    else:
+        assert remaining, "a flexor of varying force whose strength cancels: derive its condition"
+    return BiarticularCondition(constant, ratio, log_extensor, log_flexor, remaining)
