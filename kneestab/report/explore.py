@@ -168,6 +168,19 @@ def _markdown(analysis, command) -> str:
             best = ", ".join(f"{n} = {_value(n, v)}" for n, v in s["best_point"].items())
             lines += [f"- **{label(variant)}** best set {s['best_set']} "
                       f"({s['best_fraction']:.0%} of the cycle): {best}"]
+    bi = {v: s for v, s in analysis.variants.items() if "bi_condition_whole_cycle_sets" in s}
+    if bi:
+        lines += ["", "## The analytic reason (biarticular flexor)", "",
+                  "With the biarticular flexor (dfmf/dX = 0) a stabilising co-activation that "
+                  "reproduces FG exists only where $d\\ln(G_e f_{me})/dX < d\\ln G_f/dX$, "
+                  "whatever the flexor's strength (`kneestab.latex(\"bi_condition\", "
+                  "flexor=\"bi\")`, derived in `derivations/variant.py`). Where it fails at "
+                  "some instant, no flexor makes the whole cycle stable.", ""]
+        lines += [f"- {label(v)}: the condition holds over the whole cycle in "
+                  f"{s['bi_condition_whole_cycle_sets']} of {s['screened']} screened sets "
+                  f"(on average over {s['bi_condition_mean_fraction']:.0%} of the cycle); "
+                  f"{s['whole_cycle_sets_where_bi_condition_holds']} of them are stable and "
+                  "feasible over the whole cycle." for v, s in bi.items()]
     h = analysis.headline
     lines += ["", "## The paper's headline", ""]
     if h.get("sets"):

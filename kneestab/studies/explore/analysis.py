@@ -140,6 +140,14 @@ def analyse(out) -> ExploreAnalysis:
              "successes_tier_C": int((whole & (rows["tier"] >= 3)).sum()),
              "tiers": {t or "none": int((ok & (rows["tier"] == c)).sum())
                        for t, c in TIER_CODES.items()}}
+        if variant.endswith("_bi"):
+            # the analytic reason (derivations: bi_condition): where it fails at some
+            # instant, no flexor strength stabilises the whole cycle
+            holds = chosen & (rows["fraction_bi_condition"] == 1.0)
+            s["bi_condition_whole_cycle_sets"] = int(holds.sum())
+            s["bi_condition_mean_fraction"] = (float(np.mean(
+                rows["fraction_bi_condition"][chosen])) if chosen.any() else math.nan)
+            s["whole_cycle_sets_where_bi_condition_holds"] = int((holds & whole).sum())
         if best is not None:
             s["best_point"] = {r.name: float(rows[r.name][best]) for r in study.varied}
         if "floquet_radius" in rows and study.floquet:

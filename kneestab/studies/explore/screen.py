@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from kneestab.core import Model
+from kneestab.core import Model, biarticular_condition
 from kneestab.core import parameter_space as space
 from kneestab.dynamics import cycle_floquet
 from kneestab.errors import KernelError, KneestabError, ParameterError, RangeError
@@ -45,6 +45,9 @@ METRICS = {
     "max_real_eigenvalue": ("1/s", "largest real part of the eigenvalues over the cycle"),
     "max_Ee": ("1", "largest minimal extensor activation"),
     "max_Ef": ("1", "largest minimal flexor activation"),
+    "fraction_bi_condition": ("1", "biarticular flexor: fraction of the cycle where a "
+                                   "stabilising co-activation can exist at all, d ln(Ge fme)/dX"
+                                   " < d ln Gf/dX (core.biarticular_condition); NaN for mono"),
     "floquet_radius": ("1", "Floquet spectral radius of the simulated cycle (candidates "
                             "with [metrics] floquet = true; NaN otherwise)"),
 }
@@ -134,6 +137,8 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG) -> di
     except KernelError:
         return {**out, "status": "kernel_error"}
     out.update(metrics(res), status="ok")
+    if flexor == "bi":
+        out["fraction_bi_condition"] = float(biarticular_condition(res).mean())
     if study.floquet and out["whole_cycle"] == 1.0:
         try:
             fl = cycle_floquet(model, t, res.Ee, res.Ef, (X[0], V[0]))
