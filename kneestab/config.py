@@ -43,11 +43,16 @@ def backend_choice() -> str:
     return choice
 
 
+#: the machine's cores, asked once (os.cpu_count is a system call; thread_limit runs per
+#: kernel call, some 10^6 times in a parameter-space study)
+CORES = os.cpu_count() or 1
+
+
 def thread_limit() -> int:
     """``KNEESTAB_THREADS``: the cap on threads per kernel call (default: the core count)."""
     text = _get("KNEESTAB_THREADS")
     if not text:
-        return os.cpu_count() or 1
+        return CORES
     try:
         limit = int(text)
     except ValueError:

@@ -122,14 +122,14 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG) -> di
         model = _base(variant).with_params(**changes_for(study, point, knee, flexor))
     except ParameterError:
         return {"status": "impossible_geometry", "tier": 0}
+    if lifts:   # no knee bend: nothing to screen, no plausibility to ask of it
+        return {"status": "feet_leave_ground", "tier": 0}
     try:
         plaus = model.plausibility(X=X, point=trajectory)
     except KernelError:
         return {"status": "kernel_error", "tier": 0}
     out = {"tier": TIER_CODES[plaus.tier],
            **{f"plaus_{n}": v for n, v in plaus.values().items()}}
-    if lifts:
-        return {**out, "status": "feet_leave_ground"}
     try:
         res = model.evaluate(X, V, FG, t=t)
     except RangeError:
