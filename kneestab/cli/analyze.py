@@ -108,7 +108,8 @@ def run(args) -> int:
     paths = write_report(result, out, formats=args.format, command=command_line())
     s = result.result.summary()
     print(f"{trial.name}: stable and feasible {s['fraction_stable_and_feasible']:.1%} of the "
-          f"trial, {len(result.cycles)} cycles, {len(result.warnings)} warning(s)")
+          f"trial ({result.plausibility.short()}), {len(result.cycles)} cycles, "
+          f"{len(result.warnings)} warning(s)")
     for a in result.agreements:
         print(f"  EMG {a.muscle} ({a.group}): {a}")
     for w in result.warnings:

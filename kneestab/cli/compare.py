@@ -83,7 +83,8 @@ def run(args) -> int:
     print(comparison.headline()["statement"])
     for v in comparison.variants:
         print(f"  {v.label:9s} stable and feasible {v.ok.mean():6.1%} of the cycle, "
-              f"max Re(lambda) {np.nanmax(v.result.eig[:, 0].real):.3g} 1/s")
+              f"max Re(lambda) {np.nanmax(v.result.eig[:, 0].real):.3g} 1/s; "
+              f"{v.plausibility.short()}")
     print("report: " + ", ".join(str(p) for p in paths.values()))
     return 0
 

@@ -192,8 +192,20 @@ class Band:
         """JSON-ready (NaN and an open upper bound as null)."""
         return jsonable({"name": self.name, "what": self.what, "value": self.value,
                          "low": self.low, "high": self.high, "unit": self.unit,
-                         "shown_unit": self.shown_unit or self.unit, "source": self.source,
+                         "shown_unit": self.shown_unit, "source": self.source,
                          "tier": self.tier, "met": self.met, "note": self.note})
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Band:
+        """The entry of ``to_dict`` (a report rebuilt from its JSON)."""
+        def number(x, missing=math.nan):
+            return missing if x is None else float(x)
+        value = d["value"]
+        value = (tuple(number(v) for v in value) if isinstance(value, list)
+                 else number(value))
+        return cls(d["name"], d["what"], value, number(d["low"]),
+                   number(d["high"], math.inf), d["unit"], d["source"], d["tier"],
+                   bool(d["met"]), d["note"], d["shown_unit"])
 
 
 def _check_tier(tier: str) -> str:
@@ -282,6 +294,12 @@ class Plausibility(Reported):
     def to_dict(self) -> dict:
         """The summary and every entry, strict JSON (NaN and an open bound as null)."""
         return jsonable({**self.summary(), "entries": [e.to_dict() for e in self.entries]})
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Plausibility:
+        """The plausibility of ``to_dict`` (reports are written from their JSON)."""
+        return cls(d["knee"], d["flexor"], [Band.from_dict(e) for e in d["entries"]],
+                   d["top_of_bend_X_m"])
 
     def markdown_rows(self) -> list[str]:
         """The table's rows: quantity | value | band | source | tier | met."""

@@ -89,13 +89,15 @@ def narrative(results: dict) -> list[str]:
              fit.table(),
              "2/3 analyze: the knee-bend trial with the fitted muscle parameters",
              f"   {analysis.model!r}: stable and feasible "
-             f"{s['fraction_stable_and_feasible']:.0%} of the trial, {len(analysis.cycles)} "
-             "cycles; " + "; ".join(f"EMG {a.muscle}: {a}" for a in analysis.agreements)]
+             f"{s['fraction_stable_and_feasible']:.0%} of the trial "
+             f"({analysis.plausibility.short()}), {len(analysis.cycles)} cycles; "
+             + "; ".join(f"EMG {a.muscle}: {a}" for a in analysis.agreements)]
     lines += [f"   warning: {w}" for w in analysis.warnings]
     lines += ["3/3 compare: the four variants on the default knee bend, with the fitted "
               "muscle parameters", "   " + comparison.headline()["statement"]]
     for v in comparison.variants:
         flo = v.cycle.floquet if v.cycle else None
         lines.append(f"   {v.label:9s} stable and feasible {v.ok.mean():5.1%}; Floquet "
-                     f"spectral radius {flo.spectral_radius if flo else float('nan'):.3g}")
+                     f"spectral radius {flo.spectral_radius if flo else float('nan'):.3g}; "
+                     f"{v.plausibility.short()}")
     return lines

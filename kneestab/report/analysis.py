@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from kneestab.core import Model
+from kneestab.core.plausibility import Plausibility
 from kneestab.report import style
 from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
 from kneestab.report.figures import activation_axes, plot_activation, subplots, trajectory_figure
@@ -39,14 +40,33 @@ def _figures(d: dict) -> dict[str, str]:
     return out
 
 
+def _knee(d: dict) -> str:
+    """"; with this knee: tier C met" (Plausibility.short), or "" for a report without it."""
+    plaus = d.get("plausibility")
+    return "" if plaus is None else f"; {Plausibility.from_dict(plaus).short()}"
+
+
+def plausibility_markdown(plaus: dict | None) -> list[str]:
+    """The section on the knee's plausibility (``Plausibility.to_dict()``): the verdict and
+    the table of its quantities beside their bands."""
+    if plaus is None:
+        return []
+    p = Plausibility.from_dict(plaus)
+    return ["## Is this knee plausible?", "",
+            f"The knee's kinematics over the trial beside their published bands ({p.short()}; "
+            "tier A: parameters inside the box, B: and the kinematic bands, C: and the "
+            "extensor's force-length factor at the top of the bend):", "",
+            *p.markdown_rows(), ""]
+
+
 def _verdict(d: dict) -> str:
     s, cyc = d["stability"], d["cycles"]["count"]
     warned = len(d["warnings"])
     return (f"Stable and feasible over {s['fraction_stable_and_feasible']:.0%} of the trial "
             f"{d['inputs']['trial']} (minimal activations, knee={d['model']['knee']}, "
-            f"flexor={d['model']['flexor']}; max Re λ {s['max_real_eigenvalue']:.3g} 1/s); "
-            f"{cyc} cycle{'s' if cyc != 1 else ''}, {warned} warning{'s' if warned != 1 else ''}"
-            ".")
+            f"flexor={d['model']['flexor']}; max Re λ {s['max_real_eigenvalue']:.3g} 1/s"
+            f"{_knee(d)}); {cyc} cycle{'s' if cyc != 1 else ''}, {warned} "
+            f"warning{'s' if warned != 1 else ''}.")
 
 
 def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
@@ -73,6 +93,7 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
               f"| feasible (activations in [0, 1]) | {s['fraction_feasible']:.0%} |",
               f"| stable and feasible | {s['fraction_stable_and_feasible']:.0%} |",
               f"| max Re λ (1/s) | {s['max_real_eigenvalue']:.3g} |", ""]
+    lines += plausibility_markdown(d.get("plausibility"))
     cyc = d["cycles"]
     if cyc["count"]:
         lines += [f"{cyc['count']} cycles (between successive deepest points), mean ± SD:", "",

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from kneestab.core import Model
+from kneestab.core.plausibility import TIERS, Plausibility
 from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
 from kneestab.report.compare_figures import (
     activation_figure,
@@ -27,6 +28,45 @@ from kneestab.report.figures import (
 )
 from kneestab.report.samples import write_samples_csv
 from kneestab.report.sweeps import sweep_map_figure
+
+
+def _plausibility(v: dict) -> Plausibility | None:
+    """A variant's plausibility from its summary (None in a report from before it)."""
+    plaus = v.get("plausibility")
+    return None if plaus is None else Plausibility.from_dict(plaus)
+
+
+def _knee(v: dict) -> str:
+    """" (with this knee: tier C met)" beside a variant's stability verdict ("" without)."""
+    p = _plausibility(v)
+    return "" if p is None else f" ({p.short()})"
+
+
+def _tier(v: dict) -> str:
+    """The variant's plausibility tier for a table cell: "C", "A (B not met)", "none"."""
+    p = _plausibility(v)
+    if p is None:
+        return "—"
+    if p.tier is None:
+        return "none (outside the box)"
+    above = TIERS[TIERS.index(p.tier) + 1:]
+    return p.tier + (f" ({above[0]} not met)" if above else "")
+
+
+def _plausibility_markdown(d: dict) -> list[str]:
+    """Is each variant's knee plausible? Its verdict and its table of quantities and bands."""
+    variants = [v for v in d["variants"].values() if v.get("plausibility")]
+    if not variants:
+        return []
+    lines = ["## Is this knee plausible?", "",
+             "Every stability verdict above holds for the knee it was computed with. Each "
+             "variant's knee over the trajectory, beside the published bands (tier A: the "
+             "parameters inside the box; B: and the kinematic bands; C: and the extensor's "
+             "force-length factor at the top of the bend):", ""]
+    for v in variants:
+        p = _plausibility(v)
+        lines += [f"**{v['label']}**: {p.short()}.", "", *p.markdown_rows(), ""]
+    return lines
 
 
 def _pct(x: float) -> str:
@@ -133,8 +173,9 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
              f"{d['trajectory']['duration_s']:.3g} s, X from {d['trajectory']['X_range_m'][0]:.3f} "
              f"to {d['trajectory']['X_range_m'][1]:.3f} m.", "",
              "| variant | both Re(λ) < 0 | feasible | stable and feasible | whole cycle | "
-             "Ee range (feasible) | Ef range (feasible) | activation > 1 | max Re(λ) (1/s) |",
-             "|---|---:|---:|---:|:-:|---|---|---:|---:|"]
+             "Ee range (feasible) | Ef range (feasible) | activation > 1 | max Re(λ) (1/s) | "
+             "knee plausibility tier |",
+             "|---|---:|---:|---:|:-:|---|---|---:|---:|---|"]
     for v in d["variants"].values():
         lines.append(
             f"| {v['label']} | {v['fraction_both_eigenvalues_negative']:.0%} | "
@@ -142,12 +183,13 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
             f"{'yes' if v['whole_cycle_stable_and_feasible'] else 'no'} | "
             f"{_span(v['Ee_range_feasible'])} | {_span(v['Ef_range_feasible'])} | "
             f"{_pct(v['fraction_activation_above_one'])} | "
-            f"{v['max_real_eigenvalue_per_s']:.3g} |")
-    lines += [""] + _margin_markdown(d)
+            f"{v['max_real_eigenvalue_per_s']:.3g} | {_tier(v)} |")
+    lines += [""] + _plausibility_markdown(d) + _margin_markdown(d)
     lines += ["## Where and why stability fails", ""]
     for v in d["variants"].values():
         spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
-        lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle.")
+        lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle"
+                     f"{_knee(v)}.")
         for why in v["why_not"].values():
             dom = max(why["dominant_positive_S_term"], key=why["dominant_positive_S_term"].get)
             s_terms = ", ".join(f"{t.replace('_', '-')} {x:.3g}"
@@ -195,7 +237,7 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
                      f"{1000 * v['flexor_length_change_m']:.1f} mm over the trajectory (max "
                      f"shortening velocity {v['max_flexor_shortening_velocity_m_per_s']:.3f} m/s); "
                      f"stable and feasible {v['fraction_stable_and_feasible']:.0%} of the cycle"
-                     f"{spread}.")
+                     f"{spread}; knee plausibility tier {_tier(v)}.")
     lines.append("")
     keys = list(d["parameters"])
     info = {}
@@ -285,6 +327,7 @@ def _cycle_markdown(d: dict) -> list[str]:
                        "floquet", c["errors"].get("course", "")), "the cycle")
                    if flo is None else ("stable" if flo["stable"] else "unstable")
                    + f" (ρ = {flo['spectral_radius']:.3g})")
+        verdict += f"; knee plausibility tier {_tier(v)}" if flo is not None else ""
         minimal = c["course_minimal_fraction"]
         lines.append(f"| {v['label']} | {c['region_fraction']:.0%} | "
                      f"{'—' if minimal is None else f'{minimal:.0%}'} | "

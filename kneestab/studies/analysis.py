@@ -15,6 +15,7 @@ import numpy as np
 
 from kneestab._protocol import Reported
 from kneestab.core import Result
+from kneestab.core.plausibility import Plausibility
 from kneestab.data.emg import Agreement, compare_emg, emg_envelope, group_of, normalise_emg
 from kneestab.data.processing import (
     CUTOFF_EMG,
@@ -45,12 +46,18 @@ class Analysis(Reported):
     emg_normalisation: dict[str, str]       # muscle -> how it was normalised
     agreements: list[Agreement]
     warnings: list[str] = field(default_factory=list)
+    #: the knee's plausibility over the trial (``Model.plausibility`` on its X): what the
+    #: stability verdict holds for ("with this knee: tier C met")
+    plausibility: Plausibility | None = None
 
     def summary(self) -> dict:
-        """Trial, samples, cycles, the stability fractions, warnings."""
+        """Trial, samples, cycles, the stability fractions and the knee's plausibility
+        beside them, warnings."""
         s = self.result.summary()
         return {"trial": self.trial.name, "samples": s["samples"], "cycles": len(self.cycles),
                 "fraction_stable_and_feasible": s["fraction_stable_and_feasible"],
+                "with_this_knee": None if self.plausibility is None
+                else self.plausibility.short(),
                 "max_real_eigenvalue": s["max_real_eigenvalue"],
                 "emg_channels": len(self.emg_percent), "warnings": len(self.warnings)}
 
@@ -75,6 +82,7 @@ class Analysis(Reported):
                                   ("rms", "relative", "correlation", "weight_ratio", "lag",
                                    "flagged", "message")},
             "stability": s,
+            "plausibility": None if self.plausibility is None else self.plausibility.to_dict(),
             "cycles": {"count": len(self.cycles),
                        "spans_s": [(float(self.result.t[a]), float(self.result.t[b]))
                                    for a, b in self.cycles],
@@ -175,4 +183,4 @@ def analyze(trial, model, *, mvc: dict | None = None, groups: dict | None = None
                         f"{res.feasible.mean():.0%} of the trial; the EMG comparison uses "
                         "those samples only")
     return Analysis(trial, model, kin, res, cycles, _per_cycle(res, cycles), emg_percent, how,
-                    agreements, warnings)
+                    agreements, warnings, model.plausibility(X=kin.X))

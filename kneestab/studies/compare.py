@@ -70,6 +70,12 @@ class VariantComparison(Reported):
     def whole_cycle(self) -> bool:
         return bool(self.ok.all())
 
+    @cached_property
+    def plausibility(self):
+        """The knee's plausibility over the compared trajectory (``Model.plausibility``):
+        what a stability verdict of this variant holds for ("with this knee: tier C met")."""
+        return self.model.plausibility(X=self.result.X)
+
     def positive_intervals(self) -> list[tuple[float, float]]:
         """Spans (first, last sample time) where max Re(lambda) > 0."""
         t = self.result.t
@@ -118,6 +124,7 @@ class VariantComparison(Reported):
             "fraction_stable_and_feasible": float(self.ok.mean()),
             "fraction_marginal": s["fraction_marginal"],
             "whole_cycle_stable_and_feasible": self.whole_cycle,
+            "plausibility": self.plausibility.to_dict(),
             "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],
             "Ee_range_feasible": finite_range(self.result.Ee[self.result.feasible]),
             "Ef_range_feasible": finite_range(self.result.Ef[self.result.feasible]),
@@ -161,10 +168,11 @@ class Comparison(Reported):
         activations over the whole cycle) against this comparison; ``reproduced`` is None
         when only some of the four variants were compared."""
         whole = sorted(v.label for v in self.variants if v.whole_cycle)
-        listing = ", ".join(whole) if whole else "none"
+        knee = {v.label: v.plausibility.short() for v in self.variants}   # "with this knee"
+        listing = ", ".join(f"{label} ({knee[label]})" for label in whole) if whole else "none"
         best = max(self.variants, key=lambda v: v.ok.mean())
         best_text = (f"The best is {best.label}, stable and feasible over {best.ok.mean():.0%} "
-                     "of the cycle.")
+                     f"of the cycle ({knee[best.label]}).")
         if len(self.variants) < len(PAPER_VARIANTS):
             reproduced = None
             text = (f"Of the variants compared ({', '.join(v.label for v in self.variants)}), "
@@ -173,7 +181,8 @@ class Comparison(Reported):
         elif whole == ["MCR bi"]:
             reproduced = True
             text = ("Reproduced: only MCR + biarticular flexor is stable with feasible "
-                    "activations over the whole cycle, as the paper reports.")
+                    f"activations over the whole cycle ({knee['MCR bi']}), as the paper "
+                    "reports.")
         else:
             reproduced = False
             text = (f"Not reproduced with these parameters: variants stable over the whole cycle: "
@@ -184,6 +193,7 @@ class Comparison(Reported):
                  "restoring stiffness asked of the minimal activations; k = 0 is the paper's "
                  "Eq. 15-16 exactly). " + zero["statement"])
         return {"reproduced": reproduced, "whole_cycle_stable": whole, "statement": text,
+                "plausibility": knee,
                 "stiffness_margin_N_per_m": margins[0] if len(margins) == 1 else margins,
                 "zero_margin": zero}
 
