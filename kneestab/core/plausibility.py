@@ -382,18 +382,19 @@ def kinematics_at_flexion(model: Model, flexion) -> tuple[dict[str, np.ndarray],
     X = np.minimum(np.maximum(_extension(psi, lo, lu), X_lo), X_hi)
     kin = model.kinematics(X)
     reached = kin["flexion"]
-    step = np.diff(reached)
-    if np.any(step < 0):
-        raise KernelError(f"{model!r}: the flexion does not decrease monotonically with X "
-                          "over the valid range; cannot invert it")
     ends = (float(reached[0]) if guess[0] <= psi_a else math.nan,
             float(reached[-1]) if guess[-1] >= psi_b else math.nan)
     tol = FLEXION_TOLERANCE                              # an angle on an end is inside
     inside = ~((theta < ends[0] - tol) | (theta > ends[1] + tol))    # NaN: no end near
-    rows = np.flatnonzero(inside) + 2                    # one block: the angles increase
-    target = theta[inside]
-    if target.size == 0 or float(np.max(np.abs(reached[rows] - target))) <= FLEXION_TOLERANCE:
+    found = np.flatnonzero(inside)                       # one block: the angles increase
+    rows = slice(int(found[0]) + 2, int(found[-1]) + 3) if found.size else slice(0, 0)
+    target = theta[rows.start - 2:rows.stop - 2] if found.size else theta[:0]
+    if target.size == 0 or float(np.max(np.abs(reached[rows] - target))) <= tol:
         return {**{k: v[rows] for k, v in kin.items()}, "X": X[rows]}, inside, ends
+    step = np.diff(reached)
+    if np.any(step < 0):
+        raise KernelError(f"{model!r}: the flexion does not decrease monotonically with X "
+                          "over the valid range; cannot invert it")
     psi = _psi(X, lo, lu)
     slope = X * kin["grf_moment_arm"] / (lo * lu * np.sin(psi))
     keep = np.concatenate(([True], step > 0))            # guesses clipped onto an end: once
@@ -481,7 +482,7 @@ def _range_note(angles: np.ndarray, knee: str, ends) -> str:
 def _kinematic_entries(model: Model) -> list[Band]:
     kin, inside, ends = kinematics_at_flexion(model, GRID)
     everywhere = bool(inside.all())
-    index = np.cumsum(inside) - 1          # grid angle -> its row among those inside
+    index = None if everywhere else np.cumsum(inside) - 1   # grid angle -> row among inside
     out = []
     for name, picked in _PICKS.items():
         s = BANDS[name]
