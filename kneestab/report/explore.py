@@ -191,6 +191,15 @@ def _markdown(analysis, command) -> str:
                   f"{h['ordering']} ({h['ordering_share']:.1%}).", ""]
     else:
         lines += [h.get("note", ""), ""]
+    h0 = analysis.headline_k0
+    if h0.get("sets"):
+        whole = ", ".join(f"{label(v)} {s['whole_cycle_sets_k0']} (best "
+                          f"{s['best_fraction_k0']:.0%})" for v, s in analysis.variants.items())
+        lines += [f"At the paper's exact minimum, stiffness margin k = 0 (instants on the "
+                  f"boundary a2 = 0 are marginal, counted as stable as the paper counts them): "
+                  f"sets stable and feasible over the whole cycle {whole}; only MCR bi in "
+                  f"{h0['exact']} of {h0['sets']}, MCR bi the largest fraction in "
+                  f"{h0['ordering']} ({h0['ordering_share']:.1%}).", ""]
     lines += ["## What the successes share", ""]
     for variant, shared in analysis.shared.items():
         if not shared:

@@ -48,6 +48,7 @@ class ExploreAnalysis(Reported):
     rows: dict
     variants: dict = field(default_factory=dict)
     headline: dict = field(default_factory=dict)
+    headline_k0: dict = field(default_factory=dict)   # at k = 0 ([metrics] zero_margin)
     shared: dict = field(default_factory=dict)
     sensitivity: dict = field(default_factory=dict)
     statuses: dict = field(default_factory=dict)
@@ -60,6 +61,7 @@ class ExploreAnalysis(Reported):
                          "sets": self.sets, "complete": self.complete,
                          "tier": self.study.tier, "statuses": self.statuses,
                          "variants": self.variants, "headline": self.headline,
+                         "headline_k0": self.headline_k0,
                          "shared": self.shared, "sensitivity": self.sensitivity})
 
     def to_dict(self) -> dict:
@@ -81,6 +83,13 @@ class ExploreAnalysis(Reported):
                      f"({h['ordering_share']:.1%}).")
         elif h:
             text += f" {h['note']}"
+        if self.headline_k0.get("sets"):
+            h0 = self.headline_k0
+            whole = ", ".join(f"{label(v)} {s['whole_cycle_sets_k0']}"
+                              for v, s in self.variants.items())
+            text += (f" At the paper's exact minimum (k = 0, marginal instants counted as "
+                     f"stable): whole cycle {whole}; the headline holds in {h0['exact']} of "
+                     f"{h0['sets']} sets.")
         return text
 
     def to_markdown(self) -> str:
@@ -140,6 +149,10 @@ def analyse(out) -> ExploreAnalysis:
              "successes_tier_C": int((whole & (rows["tier"] >= 3)).sum()),
              "tiers": {t or "none": int((ok & (rows["tier"] == c)).sum())
                        for t, c in TIER_CODES.items()}}
+        if study.zero_margin:
+            s["whole_cycle_sets_k0"] = int((chosen & (rows["whole_cycle_k0"] == 1.0)).sum())
+            s["best_fraction_k0"] = (float(np.max(rows["fraction_stable_and_feasible_k0"]
+                                                  [chosen])) if chosen.any() else math.nan)
         if variant.endswith("_bi"):
             # the analytic reason (derivations: bi_condition): where it fails at some
             # instant, no flexor strength stabilises the whole cycle
@@ -156,14 +169,19 @@ def analyse(out) -> ExploreAnalysis:
         result.variants[variant] = s
         result.shared[variant] = _shared(study, rows, ok & (rows["tier"] >= need), whole)
     result.headline = _headline(study, rows, need)
+    if study.zero_margin:
+        result.headline_k0 = _headline(study, rows, need, "whole_cycle_k0",
+                                       "fraction_stable_and_feasible_k0")
     if study.method in ("sobol_indices", "morris") and result.complete:
         result.sensitivity = _sensitivity(study, rows)
     return result
 
 
-def _headline(study, rows, need) -> dict:
+def _headline(study, rows, need, whole: str = "whole_cycle",
+              fraction: str = "fraction_stable_and_feasible") -> dict:
     """How often, over the sets all four paper variants screened within the tier, only MCR
-    bi is stable over the whole cycle, and how often its fraction is the largest."""
+    bi is stable over the whole cycle, and how often its fraction is the largest (``whole``
+    and ``fraction`` name the columns: the study's margin, or k = 0)."""
     paper = ("hinge_mono", "hinge_bi", "mcr_mono", "mcr_bi")
     if not set(paper) <= set(study.variants):
         return {"note": "the headline needs all four variants of the paper"}
@@ -172,8 +190,8 @@ def _headline(study, rows, need) -> dict:
         mine = rows["variant"] == v
         per[v] = {"set": rows["set"][mine],
                   "ok": (rows["status"][mine] == "ok") & (rows["tier"][mine] >= need),
-                  "whole": rows["whole_cycle"][mine] == 1.0,
-                  "fraction": rows["fraction_stable_and_feasible"][mine]}
+                  "whole": rows[whole][mine] == 1.0,
+                  "fraction": rows[fraction][mine]}
     sets = per["mcr_bi"]["set"]
     if any(not np.array_equal(per[v]["set"], sets) for v in paper):
         return {"note": "the variants' rows do not cover the same sets"}

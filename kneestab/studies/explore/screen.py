@@ -48,6 +48,10 @@ METRICS = {
     "fraction_bi_condition": ("1", "biarticular flexor: fraction of the cycle where a "
                                    "stabilising co-activation can exist at all, d ln(Ge fme)/dX"
                                    " < d ln Gf/dX (core.biarticular_condition); NaN for mono"),
+    "fraction_stable_and_feasible_k0": ("1", "[metrics] zero_margin: at the paper's exact "
+                                             "minimum (k = 0), the fraction of the cycle stable "
+                                             "or marginal with feasible activations"),
+    "whole_cycle_k0": ("", "[metrics] zero_margin: 1 if that holds at every sample"),
     "floquet_radius": ("1", "Floquet spectral radius of the simulated cycle (candidates "
                             "with [metrics] floquet = true; NaN otherwise)"),
 }
@@ -139,6 +143,11 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG) -> di
     out.update(metrics(res), status="ok")
     if flexor == "bi":
         out["fraction_bi_condition"] = float(biarticular_condition(res).mean())
+    if study.zero_margin:   # the paper's Eq. 15-16 exactly: on the boundary is "marginal"
+        paper = model.with_params(stiffness_margin=0.0).evaluate(X, V, FG, t=t)
+        ok = (paper.verdict_code > 0) & paper.feasible
+        out["fraction_stable_and_feasible_k0"] = float(ok.mean())
+        out["whole_cycle_k0"] = float(ok.all())
     if study.floquet and out["whole_cycle"] == 1.0:
         try:
             fl = cycle_floquet(model, t, res.Ee, res.Ef, (X[0], V[0]))

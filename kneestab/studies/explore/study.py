@@ -24,6 +24,7 @@ A TOML file (README: Exploring the parameter space)::
 
     [metrics]
     floquet = true          # Floquet spectral radius of the whole-cycle candidates
+    zero_margin = true      # also the paper's exact minimum, stiffness margin k = 0
 
     [optimise]              # method = "optimise"
     variant = "mcr_bi"
@@ -105,6 +106,7 @@ class Study:
     tier: str
     ranges: tuple[Range, ...]
     floquet: bool = False
+    zero_margin: bool = False
     stiffness_margin: float | None = None
     morris_levels: int = 4
     optimise: Optimise = field(default_factory=Optimise)
@@ -174,7 +176,7 @@ def _choice(value, options, key: str) -> str:
     if not isinstance(value, str):
         raise StudyError(f"{key} = {value!r} must be one of {', '.join(options)}")
     try:
-        known_name(value, options, key)
+        known_name(value, options, key, error=StudyError)
     except InputError as exc:
         raise StudyError(str(exc)) from None
     return value
@@ -191,7 +193,7 @@ def study_from_dict(data: dict) -> Study:
                      **{**rest, "variants": tuple(rest["variants"])})
     for key in data:
         try:
-            known_name(key, _TOP_KEYS, "study key")
+            known_name(key, _TOP_KEYS, "study key", error=StudyError)
         except InputError as exc:
             raise StudyError(str(exc)) from None
     variants = data.get("variants", list(PAPER_VARIANTS))
@@ -215,12 +217,13 @@ def study_from_dict(data: dict) -> Study:
     if not isinstance(metrics, dict):
         raise StudyError("[metrics] must be a table")
     for key in metrics:
-        if key != "floquet":
+        if key not in ("floquet", "zero_margin"):
             raise StudyError(f"unknown metric option {key!r}: [metrics] has only "
-                             "floquet = true|false")
-    floquet = metrics.get("floquet", False)
-    if not isinstance(floquet, bool):
-        raise StudyError(f"[metrics] floquet = {floquet!r} must be true or false")
+                             "floquet = true|false and zero_margin = true|false")
+    floquet, zero_margin = metrics.get("floquet", False), metrics.get("zero_margin", False)
+    for key, value in (("floquet", floquet), ("zero_margin", zero_margin)):
+        if not isinstance(value, bool):
+            raise StudyError(f"[metrics] {key} = {value!r} must be true or false")
     margin = data.get("stiffness_margin")
     if margin is not None:
         if isinstance(margin, bool) or not isinstance(margin, int | float) or \
@@ -231,7 +234,8 @@ def study_from_dict(data: dict) -> Study:
     ranges = _ranges(data.get("parameters", {}), data.get("trajectory", {}), variants)
     study = Study(name=str(data.get("name", "study")), variants=variants, method=method,
                   sets=sets, seed=seed, samples=samples, chunk=chunk, tier=tier,
-                  ranges=ranges, floquet=floquet, stiffness_margin=margin,
+                  ranges=ranges, floquet=floquet, zero_margin=zero_margin,
+                  stiffness_margin=margin,
                   morris_levels=levels, optimise=optimise)
     if not study.varied:
         raise StudyError("nothing is varied: give at least one [parameters] or [trajectory] "
@@ -330,7 +334,7 @@ def _ranges(parameters, trajectory, variants) -> tuple[Range, ...]:
 
 def _unknown(name, known, what) -> str:
     try:
-        known_name(name, known, what)
+        known_name(name, known, what, error=StudyError)
     except InputError as exc:
         return str(exc)
     return f"unknown {what} {name!r}"
