@@ -24,18 +24,21 @@ property of the model, reported as such. A flexion outside a variant's valid ran
 entry that is not met and says why.
 
 Numerics. ``kinematics(X)`` gives the flexion as a function of X (decreasing); the quantities
-are wanted at given flexions, so the map is inverted: one kinematics call on a table of
-:data:`TABLE_NODES` leg extensions over the valid range (equally spaced in the
-hinge-equivalent flexion psi(X), the law-of-cosines angle of the hip-ankle distance), then
-cubic Hermite interpolation of psi(theta) (slope dpsi/dtheta = X h_F / (lo lu sin psi) with
-h_F the ground reaction force's moment arm about the ICR, since dX/dtheta = -h_F) and Newton
-steps on all target angles at once, one kinematics call each, until the flexion reached
-differs from the target by at most :data:`FLEXION_TOLERANCE`. For the hinge psi = theta and
-the table is exact, so two kinematics calls suffice; for the four-bar psi - theta is a few
-degrees and smooth, and one Newton step brings it to rounding. (scipy's brentq per angle
-would need some 40 kernel calls per angle; the batch needs two or three calls for all.)
-The extrema over an interval are taken on the :data:`FLEXION_STEP` grid of target angles,
-an interior one refined on the quartic through the five samples about it.
+are wanted at given flexions (every band's angles on a :data:`FLEXION_STEP` grid, 10-90 deg),
+so the map is inverted for all of them at once (``kinematics_at_flexion``). The first
+kinematics call is at the hinge-equivalent guesses psi = theta, psi(X) the law-of-cosines
+angle of the hip-ankle distance: exact for the hinge, which needs no other call. For the
+four-bar psi - theta is a few degrees and smooth: cubic Hermite interpolation of psi(theta)
+through what the first call reached (slope dpsi/dtheta = X h_F / (lo lu sin psi), h_F the
+ground reaction force's moment arm about the ICR, since dX/dtheta = -h_F) lands within 1e-8 rad
+on the defaults (6e-7 rad anywhere in the box), and one Newton step brings every angle to
+:data:`FLEXION_TOLERANCE`: three kinematics calls. (scipy's brentq per angle would need some
+40 kernel calls per angle. Carrying the second call to the targets by a first-order step
+instead of the third call was measured too: 6e-10 of each quantity's scale, and it saved
+under 6 % of the time, the step's array work costing most of the call it saves.) With the one
+``evaluate`` call for f_l: two kernel calls for the hinge, four for the four-bar. The extrema
+over an interval are taken on the grid, an interior one refined on the quartic through the
+five samples about it (4e-9 of the value against a hand calculation).
 """
 from __future__ import annotations
 
@@ -109,12 +112,10 @@ VALUE_KEYS = ("fpt_fq_10", "fpt_fq_70", "ext_arm_10_45_min", "ext_arm_10_45_max"
               "pcl_length", "link_ratio")
 #: spacing of the target flexion angles over which the interval extrema are taken
 FLEXION_STEP = 2.5 * DEG
-#: nodes of the inverse table over the valid range (one kinematics call)
-TABLE_NODES = 25
 #: |flexion reached - target| accepted after the Newton steps (rad): the flexion is
 #: rounded to about eps X / h_F, some 1e-14 rad at 10 deg
 FLEXION_TOLERANCE = 1e-12
-#: Newton steps at most (one kinematics call each); two are needed at most by the defaults
+#: Newton steps at most (one kinematics call each)
 NEWTON_STEPS = 5
 #: the table stops at this hinge-equivalent flexion (the hinge's range reaches the folded
 #: leg at 180 deg, which no knee bend comes near) and stays this far inside an open range
@@ -323,6 +324,24 @@ class Plausibility(Reported):
         return f"<Plausibility {self.knee} {self.flexor}: {self._verdict()}>"
 
 
+def bands_markdown() -> str:
+    """The bands of every tier as a Markdown table (tier | quantity | band | source | key of
+    ``values()``), from :data:`BANDS` and ``parameter_space`` (the README quotes it)."""
+    rows = ["| tier | quantity | band | source | `values()` key |", "|:-:|---|---|---|---|",
+            "| A | every parameter (and trajectory coordinate) inside the box | "
+            "`parameter_space.BOX` | PARAMETER_SPACE.md | — |"]
+    for name, (what, shown) in LIGAMENTS.items():
+        low, high, unit, source = space.DERIVED_BANDS[name]
+        band = Band(name, what, math.nan, low, high, unit, source, "A", False, "", shown)
+        rows.append(f"| A | {what} (four-bar) | {band.band_text()} | {source} | `{name}` |")
+    for s in BANDS.values():
+        band = Band(s.name, s.what, math.nan, s.low, s.high, s.unit, s.source, s.tier, False,
+                    "", s.shown_unit)
+        keys = f"`{s.name}_min`, `{s.name}_max`" if len(s.flexion) == 2 else f"`{s.name}`"
+        rows.append(f"| {s.tier} | {s.what} | {band.band_text()} | {s.source} | {keys} |")
+    return "\n".join(rows)
+
+
 # --- the computation ---------------------------------------------------------------------------
 def _psi(X, lo: float, lu: float):
     """Hinge-equivalent flexion of leg extension X (the law-of-cosines angle)."""
@@ -509,9 +528,9 @@ def _top_entry(model: Model, top: float) -> Band:
     s = BANDS["fl_top"]
     common = dict(name=s.name, what=s.what, low=s.low, high=s.high, unit=s.unit,
                   source=s.source, tier=s.tier, shown_unit=s.shown_unit)
-    weight = float(model.params["m"] * model.params["g"])
-    try:
-        res = model.evaluate(np.array([top]), np.zeros(1), np.array([weight]))
+    zero = np.zeros(1)
+    try:   # prescribed zero activations: f_l depends on X alone, and nothing is unsolvable
+        res = model.evaluate(np.array([top]), zero, zero, Ee=zero, Ef=zero)
     except RangeError as exc:
         return Band(value=math.nan, met=False, note=f"the top of the bend X = {top:.4g} m: "
                     f"{exc}", **common)

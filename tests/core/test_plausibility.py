@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -347,6 +348,12 @@ def test_the_bands_are_one_home_and_name_kernel_outputs():
     assert (BANDS["flexor_arm"].low, BANDS["flexor_arm"].high) == (0.02, 0.05)
     assert BANDS["fl_top"].low == 0.4 and BANDS["fl_top"].high == math.inf
     assert {s.tier for s in BANDS.values()} == {"B", "C"}
+
+
+def test_the_readme_quotes_the_bands_from_the_module():
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert pl.bands_markdown() in readme
+    assert "### Is this knee plausible?" in readme
 
 
 # --- the protocol ----------------------------------------------------------------------------
