@@ -11,13 +11,14 @@ from kneestab.core.activation import (
 )
 from kneestab.core.latex import latex, latex_names
 from kneestab.core.model import Model, ParameterInfo, variant_metadata
+from kneestab.core.plausibility import Plausibility
 from kneestab.core.region import ActivationRegion, activation_region
 from kneestab.core.result import INPUT_UNITS, Result, finite_range, runs
 from kneestab.core.trajectories import cycle_duration, knee_bend
 
 __all__ = ["ExtensorForFlexor", "extensor_for_flexor", "biarticular_condition", "latex",
            "latex_names", "FLEXORS", "KNEES", "Model", "ParameterInfo", "variant_metadata",
-           "ActivationRegion", "activation_region", "INPUT_UNITS", "Result", "finite_range",
+           "Plausibility", "ActivationRegion", "activation_region", "INPUT_UNITS", "Result", "finite_range",
            "runs", "cycle_duration", "knee_bend"]
 
 

@@ -314,6 +314,6 @@ def plausible_range(name: str) -> tuple[float, float] | None:
 
 
 def check_point(point: dict[str, float]) -> None:
-    """InputError naming the first unknown coordinate of ``point``."""
+    """``ParameterError`` naming the first unknown coordinate of ``point``."""
     for name in point:
         known_name(name, BOX, "coordinate of the parameter space")

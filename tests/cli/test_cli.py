@@ -15,8 +15,8 @@ from kneestab import cli
 from kneestab.cli import _bar, compare, derive, params
 from kneestab.errors import ConfigError, InputError
 
-SUBCOMMANDS = ["build", "params", "demo", "compare", "analyze", "fit", "simulate-legpress",
-               "derive"]
+SUBCOMMANDS = ["build", "params", "demo", "compare", "explore", "analyze", "fit",
+               "simulate-legpress", "derive"]
 #: the tree under test, also in subprocesses (an installed kneestab may point elsewhere)
 TREE = Path(kneestab.__file__).resolve().parents[1]
 

@@ -20,7 +20,7 @@ import numpy as np
 from kneestab._files import jsonable
 from kneestab._progress import ProgressFn, checked, report
 from kneestab._protocol import Reported
-from kneestab.studies.explore.run import _connect
+from kneestab.studies.explore.run import connect
 from kneestab.studies.explore.screen import TIER_CODES, plausibility_columns, screen
 from kneestab.studies.explore.study import Study
 
@@ -107,14 +107,13 @@ def optimise(study: Study, *, client=None, scheduler=None, workers=None,
     start = time.perf_counter()
     population = opt.popsize * d
     total = population * (opt.maxiter + 1)
-    with _connect(client, scheduler, workers, dashboard) as dask_client:
+    with connect(client, scheduler, workers, dashboard) as dask_client:
         n_workers = max(1, len(dask_client.scheduler_info().get("workers", {})))
-        shared = dask_client.scatter(one, broadcast=True)
 
         def evaluate_population(func, points):
             points = np.asarray(list(points))
             parts = np.array_split(points, min(n_workers * 2, len(points)))
-            futures = [dask_client.submit(_evaluate, shared, plausibility, part, pure=False)
+            futures = [dask_client.submit(_evaluate, one, plausibility, part, pure=False)
                        for part in parts if len(part)]
             rows = [r for f in futures for r in f.result()]
             for u, row in zip(points, rows):

@@ -74,24 +74,28 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
     if not todo:
         report(progress, total, total, "every chunk is stored already")
         return RunInfo(store, 0, len(done), 0.0, 0, None)
-    with _connect(client, scheduler, workers, dashboard) as dask_client:
+    with connect(client, scheduler, workers, dashboard) as dask_client:
         from dask.distributed import as_completed
         n_workers = len(dask_client.scheduler_info().get("workers", {}))
         link = dask_client.dashboard_link if dashboard else None
         if link:
             logger.info("explore: Dask dashboard at %s", link)
-        shared = dask_client.scatter(study, broadcast=True)
+        # the study goes with each task (a few kB), not scattered: scattered data lost with
+        # the only worker holding it cannot be recomputed, and the whole run would fail
         futures = {}
         for index in todo:
             sets = store.chunk_sets(index)
-            future = dask_client.submit(_task, shared, sets.start, unit[sets.start:sets.stop],
+            future = dask_client.submit(_task, study, sets.start, unit[sets.start:sets.stop],
                                         plausibility, key=f"kneestab-{study.digest[:12]}-"
                                         f"chunk-{index}", retries=2)
             futures[future] = index
         report(progress, sets_done, total, f"{len(todo)} chunks on {n_workers} "
                "worker(s)")
         computed = 0
-        for future in as_completed(futures):
+        # on this client's loop: as_completed's default is the current client's (another one
+        # inside a `with Client(...)`), and a result lost with its worker and recomputed
+        # then fails ("bound to a different event loop")
+        for future in as_completed(futures, loop=dask_client.loop):
             index = futures[future]
             store.write(index, future.result())
             future.release()
@@ -103,8 +107,9 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
     return RunInfo(store, computed, len(done), time.perf_counter() - start, n_workers, link)
 
 
-class _connect:
-    """The client to run on, as a context manager that closes only what it opened."""
+class connect:
+    """The Dask client to run on (``explore``'s ``client``, ``scheduler``, ``workers``,
+    ``dashboard``), as a context manager that closes only what it opened."""
 
     def __init__(self, client, scheduler, workers, dashboard):
         self.client, self.scheduler, self.workers = client, scheduler, workers
@@ -127,8 +132,12 @@ class _connect:
         n = self.workers if self.workers is not None else (os.cpu_count() or 1)
         if n < 1:
             raise InputError(f"workers = {n}: give at least 1")
+        # without the dashboard the scheduler still serves /health and /metrics, on 8787 by
+        # default (warning "Port 8787 is already in use" beside another cluster): any free port
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=":8787" if self.dashboard else None,
+                               scheduler_kwargs=None if self.dashboard else
+                               {"dashboard_address": "127.0.0.1:0"},
                                silence_logs=logging.ERROR)
         self._opened.append(cluster)
         client = Client(cluster)
