@@ -163,7 +163,7 @@ class Model:
 
     def _prepare(self, changes: dict):
         prep = self._meta["prepare"]
-        out, _ = self._kernels.run(prep["function"], list(self._vector[:, None]), 1, [],
+        out, _ = self._kernels.run(prep["function"], self._vector[:, None], 1, [],
                                         prep["n_out"], 1)
         out = out[:, 0]
         n_derived = len(prep["derived"])

@@ -53,13 +53,24 @@ class CompiledBackend:
             n_out: int, threads: int) -> tuple[np.ndarray, int]:
         """Evaluate ``function`` on n samples.
 
-        ``fields``: one float64 array per sample input, of length n or 1 (broadcast).
+        ``fields``: one float64 array per sample input, of length n or 1 (broadcast), or one
+        C-contiguous float64 array (inputs, n) whose rows are the inputs (the parameter vector
+        of ``prepare`` as (k, 1): its row pointers are arithmetic, where a list of k arrays
+        costs ~3 us per input in ctypes, 70 % of a prepare call).
         Returns the outputs (n_out, n) and the number of non-finite (NaN or inf) outputs.
         """
-        fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
+        if isinstance(fields, np.ndarray):
+            rows = np.ascontiguousarray(fields, dtype=np.float64)
+            base, step, count = rows.ctypes.data, rows.strides[0], rows.shape[0]
+            strides = (ctypes.c_longlong * count)(*([0 if rows.shape[1] == 1 else 1] * count))
+            field_ptrs = (ctypes.c_void_p * count)(*range(base, base + step * count, step))
+            fields = rows   # kept alive through the call
+        else:
+            fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
+            strides = (ctypes.c_longlong * len(fields))(*[0 if x.size == 1 else 1
+                                                           for x in fields])
+            field_ptrs = (ctypes.c_void_p * len(fields))(*[x.ctypes.data for x in fields])
         fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
-        strides = (ctypes.c_longlong * len(fields))(*[0 if x.size == 1 else 1 for x in fields])
-        field_ptrs = (ctypes.c_void_p * len(fields))(*[x.ctypes.data for x in fields])
         fixed_ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
         out = np.empty((n_out, n), dtype=np.float64)
         nan_count = ctypes.c_longlong(0)
