@@ -89,7 +89,10 @@ def run(args) -> int:
         return 0
     formats = figure_formats(args.format) if args.format else None
     if args.report_only:
-        study = read_study(args.study) if args.study else read_store_study(args.out)
+        study = read_store_study(args.out)
+        if args.study and read_study(args.study).digest != study.digest:
+            raise InputError(f"--report-only: {args.out} holds the rows of another study than "
+                             f"{args.study}; give that study's --out, or leave out the file")
     elif not args.study:
         raise InputError("give a study file (kneestab explore --example prints one), or "
                          "--report-only to report what --out holds")

@@ -577,3 +577,28 @@ def plausibility(model: Model, X=None, point: dict | None = None) -> Plausibilit
     top = float(vector("X", X).max())
     entries = [*_box_entries(model, point), *_kinematic_entries(model), _top_entry(model, top)]
     return Plausibility(model.knee, model.flexor, entries, top)
+
+
+#: the flexor muscle's parameters (and the geometric flexor's hip arm ratio, the margin):
+#: they move neither the knee's kinematics nor the extensor's force-length factor
+_FLEXOR_ONLY = ("fiso_f", "vmax_f", "pmax_f", "fecc_f", "lopt_f", "dlopt_f", "lmin_f",
+                "lmax_f", "flexion_opt_f", "hip_knee_ratio", "stiffness_margin")
+
+
+def for_other_flexor(known: Plausibility, known_model: Model, model: Model,
+                     point: dict | None = None) -> Plausibility:
+    """``model``'s plausibility from ``known`` (``known_model``'s, on the same bend) when
+    the two differ only in the flexor (variant and muscle): the kinematic and top-of-bend
+    entries are the same quantities of the same knee, so only the box (tier A) is checked
+    again. Otherwise, and for another knee, computed afresh. A parameter-space study asks
+    this of the mono and bi variants of each set: half the kinematics calls."""
+    same = (known_model.knee == model.knee and all(
+        known_model.params[n] == v for n, v in model.params.items()
+        if n not in _FLEXOR_ONLY and n in known_model.params))
+    if not same:
+        return plausibility(model, np.array([known.top]), point)
+    point = dict(point or {})
+    space.check_point(point)
+    kept = [e for e in known.entries if e.tier != "A"]   # tier A: the box's entries only
+    return Plausibility(model.knee, model.flexor, [*_box_entries(model, point), *kept],
+                        known.top)

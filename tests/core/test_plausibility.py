@@ -384,3 +384,37 @@ def test_tier_b_verdict_names_what_c_lacks():
     assert repr(p).startswith("<Plausibility mcr bi: tier B met (C not: extensor f_l at the "
                               "top of the bend = 0.")
     assert "(band ≥ 0.4)" in p.short()
+
+
+@pytest.mark.parametrize("knee", ["hinge", "mcr"])
+def test_for_other_flexor_equals_a_fresh_computation(knee):
+    """The shortcut a parameter study takes for the second flexor of a knee gives exactly
+    the entries a fresh computation gives, at random points of the box (flexor muscles
+    differing); a model whose knee differs is computed afresh, not copied."""
+    from scipy.stats import qmc
+
+    from kneestab.core import parameter_space as space
+    from kneestab.core.plausibility import for_other_flexor
+    from kneestab.errors import ParameterError
+    coords = space.coordinates_for(knee, "mono")
+    unit = qmc.Sobol(len(coords), seed=5).random(32)
+    mono0, bi0 = kneestab.Model(knee=knee, flexor="mono"), kneestab.Model(knee=knee, flexor="bi")
+    checked = 0
+    for row in unit:
+        point = {c.name: c.low + u * (c.high - c.low) for c, u in zip(coords, row)}
+        trajectory = {n: v for n, v in point.items() if space.BOX[n].kind == "trajectory"}
+        try:
+            mono = mono0.with_params(**space.parameters_for(point, knee, "mono"))
+            bi = bi0.with_params(**space.parameters_for(point, knee, "bi"))
+        except ParameterError:
+            continue
+        X = space.knee_bend_of(point, 50)[1]
+        first = mono.plausibility(X=X, point=trajectory)
+        assert for_other_flexor(first, mono, bi, trajectory).to_dict() == \
+            bi.plausibility(X=X, point=trajectory).to_dict()
+        checked += 1
+    assert checked >= 8
+    other = bi.scaled_to_knee_depth(1.1 * bi.reference_knee_depth)   # another knee
+    fresh = other.plausibility(X=[first.top])
+    assert for_other_flexor(first, mono, other).to_dict() == fresh.to_dict()
+    assert fresh.values() != first.values()

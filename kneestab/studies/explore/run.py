@@ -41,10 +41,12 @@ class RunInfo:
     workers: int
     dashboard: str | None
 
+    sets_computed: int = 0
+
     @property
     def sets_per_second(self) -> float:
-        sets = sum(len(self.store.chunk_sets(i)) for i in range(self.computed))
-        return sets / self.seconds if self.seconds > 0 else float("nan")
+        """Parameter sets computed in this run per second of it (start-up included)."""
+        return self.sets_computed / self.seconds if self.seconds > 0 else float("nan")
 
 
 def explore(study: Study, out, *, client=None, scheduler: str | None = None,
@@ -104,7 +106,8 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
             rate = sets_done / max(time.perf_counter() - start, 1e-9)
             report(progress, sets_done, total, f"chunk {index} stored "
                    f"({computed}/{len(todo)}; {rate:.0f} sets/s)")
-    return RunInfo(store, computed, len(done), time.perf_counter() - start, n_workers, link)
+    return RunInfo(store, computed, len(done), time.perf_counter() - start, n_workers, link,
+                   sum(len(store.chunk_sets(i)) for i in todo))
 
 
 class connect:

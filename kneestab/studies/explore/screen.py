@@ -20,6 +20,7 @@ import numpy as np
 
 from kneestab.core import Model, biarticular_condition
 from kneestab.core import parameter_space as space
+from kneestab.core.plausibility import for_other_flexor
 from kneestab.dynamics import cycle_floquet
 from kneestab.errors import KernelError, KneestabError, ParameterError, RangeError
 from kneestab.studies.explore.study import Study, changes_for
@@ -98,8 +99,10 @@ def screen(study: Study, first: int, unit: np.ndarray, plausibility: list[str]) 
                       if n in space.BOX and space.BOX[n].kind == "trajectory"}
         lifts = space.leaves_ground(point)
         t, X, V, FG = space.knee_bend_of(point, study.samples)
+        shared: dict = {}
         for variant in study.variants:
-            values = _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG)
+            values = _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG,
+                                     shared)
             rows["set"].append(first + offset)
             rows["variant"].append(variant)
             for name in coordinates:
@@ -120,7 +123,8 @@ def _array(name: str, values: list) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
-def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG) -> dict:
+def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG, shared) -> dict:
+    """One row's values; ``shared``: knee -> (plausibility, model) of this set so far."""
     knee, flexor = variant.split("_", 1)
     try:
         model = _base(variant).with_params(**changes_for(study, point, knee, flexor))
@@ -129,9 +133,12 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG) -> di
     if lifts:   # no knee bend: nothing to screen, no plausibility to ask of it
         return {"status": "feet_leave_ground", "tier": 0}
     try:
-        plaus = model.plausibility(X=X, point=trajectory)
+        known = shared.get(knee)   # the other flexor of this knee, on this set
+        plaus = (for_other_flexor(known[0], known[1], model, trajectory) if known
+                 else model.plausibility(X=X, point=trajectory))
     except KernelError:
         return {"status": "kernel_error", "tier": 0}
+    shared[knee] = (plaus, model)
     out = {"tier": TIER_CODES[plaus.tier],
            **{f"plaus_{n}": v for n, v in plaus.values().items()}}
     try:

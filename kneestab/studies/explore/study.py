@@ -62,9 +62,9 @@ METHODS = ("sobol", "lhs", "sobol_indices", "morris", "optimise")
 TIERS = ("A", "B", "C")
 #: points tried per variant before any work, to refuse a box impossible everywhere
 PROBE_POINTS = 256
-_TOP_KEYS = {"name", "variants", "method", "sets", "seed", "samples", "chunk", "tier",
-             "parameters", "trajectory", "metrics", "optimise", "stiffness_margin",
-             "morris_levels"}
+_TOP_KEYS = ("name", "variants", "method", "sets", "seed", "samples", "chunk", "tier",
+             "stiffness_margin", "morris_levels", "parameters", "trajectory", "metrics",
+             "optimise")
 
 
 class StudyError(InputError):
@@ -327,7 +327,7 @@ def _ranges(parameters, trajectory, variants) -> tuple[Range, ...]:
                                      f"{p.domain}")
             chosen[name] = Range(name, low, high, "parameter")
         else:
-            raise StudyError(_unknown(name, [*coordinates, *info],
+            raise StudyError(_unknown(name, list(dict.fromkeys([*coordinates, *info])),
                                       f"parameter of {', '.join(variants)}"))
     return tuple(chosen.values())
 
