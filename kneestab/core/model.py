@@ -153,11 +153,16 @@ class Model:
         """``params`` as floats, each name known to this variant and each value finite and in
         its domain; ``ParameterError`` naming the first that is not."""
         out = {}
+        info_of = self._info
         for name, value in params.items():
-            known_name(name, self._info, "parameter",
-                       f" for knee={self.knee}, flexor={self.flexor}")
-            x = finite(f"parameter {name}", value, ParameterError)
-            info = self._info[name]
+            info = info_of.get(name)
+            if info is None:
+                known_name(name, info_of, "parameter",
+                           f" for knee={self.knee}, flexor={self.flexor}")
+            if type(value) is float and math.isfinite(value):   # the common case, fast
+                x = value
+            else:
+                x = finite(f"parameter {name}", value, ParameterError)
             out[name] = in_domain(name, x, info.domain, info.unit)
         return out
 

@@ -15,6 +15,7 @@ in ``core.plausibility``.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -174,19 +175,22 @@ def coordinates_for(knee: str, flexor: str) -> list[Coordinate]:
     return [c for c in BOX.values() if c.applies_to(knee, flexor)]
 
 
+@functools.cache
+def _plan(knee: str, flexor: str) -> tuple[frozenset[str], frozenset[str]]:
+    """The names of the box's plain parameters and of its ratios that the variant has."""
+    mine = [c for c in BOX.values() if c.applies_to(knee, flexor)]
+    return (frozenset(c.name for c in mine if c.kind == "parameter"),
+            frozenset(c.name for c in mine if c.kind == "ratio"))
+
+
 def parameters_for(point: dict[str, float], knee: str, flexor: str) -> dict[str, float]:
     """``Model.with_params`` changes of variant ``knee``/``flexor`` for a point of the box
     (coordinate name -> value, SI); coordinates the variant lacks and the trajectory's are
     skipped, ratios multiplied out in the order fiso, vmax, lopt first."""
-    out: dict[str, float] = {}
-    for name, value in point.items():
-        c = BOX[name]
-        if c.kind == "parameter" and c.applies_to(knee, flexor):
-            out[name] = float(value)
-    for name, value in point.items():
-        c = BOX[name]
-        if c.kind != "ratio" or not c.applies_to(knee, flexor):
-            continue
+    direct, ratios = _plan(knee, flexor)
+    out = {name: float(point[name]) for name in point.keys() & direct}
+    for name in point.keys() & ratios:
+        c, value = BOX[name], point[name]
         s = c.of[-1]
         if name.startswith("rho"):
             fiso = out.get(f"fiso_{s}", BOX[f"fiso_{s}"].default)

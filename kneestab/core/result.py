@@ -107,7 +107,9 @@ class Result(Reported):
 
     @property
     def max_real_eig(self) -> np.ndarray:
-        return self.eig[:, 0].real
+        """Re of the critical eigenvalue per sample (``eig[:, 0].real``, without building
+        the complex array)."""
+        return self._raw["eig1_re"]
 
     @property
     def columns(self) -> list[str]:

@@ -122,6 +122,7 @@ class connect:
     def __enter__(self):
         if self.client is not None:
             return self.client
+        import dask
         from dask.distributed import Client, LocalCluster
         if self.scheduler:
             try:
@@ -135,13 +136,17 @@ class connect:
         n = self.workers if self.workers is not None else (os.cpu_count() or 1)
         if n < 1:
             raise InputError(f"workers = {n}: give at least 1")
-        # without the dashboard the scheduler still serves /health and /metrics, on 8787 by
-        # default (warning "Port 8787 is already in use" beside another cluster): any free port
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":8787" if self.dashboard else None,
-                               scheduler_kwargs=None if self.dashboard else
-                               {"dashboard_address": "127.0.0.1:0"},
-                               silence_logs=logging.ERROR)
+        # Dask's statistical profiler samples each worker's stack every 10 ms; the screen
+        # is many short Python calls, and it cost 18 % of the throughput (measured: 256 vs
+        # 311 sets/s on 2 workers). The workers take the config of the process starting them.
+        # Without the dashboard the scheduler still serves /health and /metrics, on 8787 by
+        # default (warning "Port 8787 is already in use" beside another cluster): any free port.
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":8787" if self.dashboard else None,
+                                   scheduler_kwargs=None if self.dashboard else
+                                   {"dashboard_address": "127.0.0.1:0"},
+                                   silence_logs=logging.ERROR)
         self._opened.append(cluster)
         client = Client(cluster)
         self._opened.append(client)

@@ -142,7 +142,7 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG, share
     out = {"tier": TIER_CODES[plaus.tier],
            **{f"plaus_{n}": v for n, v in plaus.values().items()}}
     try:
-        res = model.evaluate(X, V, FG, t=t)
+        res = model.evaluate(X, V, FG)   # no t: the metrics need none, and t is checked
     except RangeError:
         return {**out, "status": "outside_range"}
     except KernelError:
@@ -151,7 +151,7 @@ def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG, share
     if flexor == "bi":
         out["fraction_bi_condition"] = float(biarticular_condition(res).mean())
     if study.zero_margin:   # the paper's Eq. 15-16 exactly: on the boundary is "marginal"
-        paper = model.with_params(stiffness_margin=0.0).evaluate(X, V, FG, t=t)
+        paper = model.with_params(stiffness_margin=0.0).evaluate(X, V, FG)
         ok = (paper.verdict_code > 0) & paper.feasible
         out["fraction_stable_and_feasible_k0"] = float(ok.mean())
         out["whole_cycle_k0"] = float(ok.all())
@@ -168,13 +168,22 @@ def metrics(res) -> dict[str, float]:
     """The frozen-time metrics of one evaluated cycle (``METRICS``; no Floquet)."""
     code = res.verdict_code
     feasible = res.feasible
-    ok = (code == 2) & feasible
-    re = res.max_real_eig
-    return {"fraction_stable_and_feasible": float(ok.mean()),
-            "fraction_stable": float((code == 2).mean()),
-            "fraction_marginal": float((code == 1).mean()),
-            "fraction_feasible": float(feasible.mean()),
+    stable = code == 2
+    ok = stable & feasible
+    n = code.size
+    return {"fraction_stable_and_feasible": np.count_nonzero(ok) / n,
+            "fraction_stable": np.count_nonzero(stable) / n,
+            "fraction_marginal": np.count_nonzero(code == 1) / n,
+            "fraction_feasible": np.count_nonzero(feasible) / n,
             "whole_cycle": float(ok.all()),
-            "max_real_eigenvalue": float(np.nanmax(re)) if np.isfinite(re).any() else math.nan,
-            "max_Ee": float(np.nanmax(res.Ee)) if np.isfinite(res.Ee).any() else math.nan,
-            "max_Ef": float(np.nanmax(res.Ef)) if np.isfinite(res.Ef).any() else math.nan}
+            "max_real_eigenvalue": _largest(res.max_real_eig),
+            "max_Ee": _largest(res.Ee), "max_Ef": _largest(res.Ef)}
+
+
+def _largest(a: np.ndarray) -> float:
+    """Largest entry, NaN (unsolvable samples) left out; NaN if all are."""
+    top = a.max()
+    if top == top:          # no NaN: the plain maximum is nanmax (and 3x faster)
+        return float(top)
+    a = a[~np.isnan(a)]
+    return float(a.max()) if a.size else math.nan
