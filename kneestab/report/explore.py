@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kneestab.core.parameter_space import BOX, DEG
+from kneestab.core.parameter_space import BOX, DEG, DERIVED_BANDS
+from kneestab.core.plausibility import BANDS
 from kneestab.report import style
 from kneestab.report.bundle import FORMATS, document, write_bundle
 from kneestab.report.figures import subplots
@@ -122,9 +123,13 @@ def sensitivity_figure(analysis, metric: str = "fraction_stable_and_feasible", t
     """Bars of the Sobol first-order and total indices (or Morris mu*) per variant, the
     ``top`` coordinates by total index."""
     sens = analysis.sensitivity
-    fig, axes = subplots(1, max(1, len(sens)), figsize=(style.DOUBLE, 0.5 * style.DOUBLE),
-                         squeeze=False, sharex=False)
-    for ax, (variant, per) in zip(axes[0], sens.items()):
+    cols = min(2, max(1, len(sens)))
+    rows = -(-max(1, len(sens)) // cols)
+    fig, axes = subplots(rows, cols, figsize=(style.DOUBLE, 0.36 * style.DOUBLE * rows),
+                         squeeze=False)
+    for ax in axes.flat[len(sens):]:
+        ax.axis("off")
+    for ax, (variant, per) in zip(axes.flat, sens.items()):
         indices = per[metric]
         key = "ST" if "ST" in next(iter(indices.values())) else "mu_star"
         ranked = sorted(indices, key=lambda n: -indices[n][key])[:top]
@@ -139,7 +144,8 @@ def sensitivity_figure(analysis, metric: str = "fraction_stable_and_feasible", t
                     color=style.CYCLE[0])
         ax.set_yticks(y, ranked)
         ax.invert_yaxis()
-        ax.set_title(f"{label(variant)} ({per['unscreened_share']:.0%} unscreened)")
+        ax.set_title(f"{label(variant)}: {per['unscreened_share']:.0%} of the points "
+                     "unscreened")
     style.figure_legend(fig, ncols=2)
     return fig
 
@@ -148,6 +154,8 @@ def _value(name: str, value: float) -> str:
     c = BOX.get(name)
     if c is not None and c.unit == "rad":
         return f"{value / DEG:.3g} deg"
+    if c is not None and c.unit == "1":
+        return f"{value:.4g}"
     unit = c.unit if c is not None else ""
     return f"{value:.4g} {unit}".strip()
 
@@ -163,11 +171,19 @@ def _markdown(analysis, command) -> str:
              "| status | rows | meaning |", "|---|---:|---|"]
     lines += [f"| {s} | {n} | {STATUS[s]} |" for s, n in analysis.statuses.items()]
     lines += ["", "## Per variant", "", analysis.to_markdown(), ""]
-    for variant, s in analysis.variants.items():
-        if s.get("best_point"):
-            best = ", ".join(f"{n} = {_value(n, v)}" for n, v in s["best_point"].items())
-            lines += [f"- **{label(variant)}** best set {s['best_set']} "
-                      f"({s['best_fraction']:.0%} of the cycle): {best}"]
+    best = {v: s for v, s in analysis.variants.items() if s.get("best_point")}
+    if best:
+        lines += ["", "The best set of each variant (the largest fraction of the cycle stable "
+                  "and feasible; coordinates a variant lacks are blank):", "",
+                  "| coordinate | " + " | ".join(f"{label(v)} (set {s['best_set']}, "
+                                                 f"{s['best_fraction']:.0%})"
+                                                 for v, s in best.items()) + " |",
+                  "|---|" + "---:|" * len(best)]
+        names = list(dict.fromkeys(n for s in best.values() for n in s["best_point"]))
+        for name in names:
+            cells = [_value(name, s["best_point"][name]) if name in s["best_point"] else ""
+                     for s in best.values()]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
     bi = {v: s for v, s in analysis.variants.items() if "bi_condition_whole_cycle_sets" in s}
     if bi:
         lines += ["", "## The analytic reason (biarticular flexor)", "",
@@ -213,6 +229,27 @@ def _markdown(analysis, command) -> str:
         lines += [""]
     if not any(analysis.shared.values()):
         lines += ["No variant has three or more whole-cycle successes.", ""]
+    won = {v: s for v, s in analysis.variants.items() if s["whole_cycle_sets"]}
+    if won:
+        lines += ["## The successes' knees", "",
+                  "Median of each plausibility number among the whole-cycle successes "
+                  "(and among all screened sets) beside its band (`Model.plausibility`):", "",
+                  "| quantity | band | " + " | ".join(label(v) for v in won) + " |",
+                  "|---|---|" + "---:|" * len(won)]
+        keys = list(dict.fromkeys(k for s in won.values() for k in s["plausibility_medians"]))
+        for key in keys:
+            spec = BANDS.get(key.rsplit("_", 1)[0] if key.endswith(("_min", "_max")) else key)
+            band = "" if spec is None else (f"{spec.low:g}-{spec.high:g}"
+                                            if spec.high < float("inf") else f">= {spec.low:g}")
+            if spec is None and key in DERIVED_BANDS:
+                band = f"{DERIVED_BANDS[key][0]:g}-{DERIVED_BANDS[key][1]:g}"
+            cells = []
+            for s in won.values():
+                m = s["plausibility_medians"].get(key, {})
+                a, b = m.get("successes", float("nan")), m.get("screened", float("nan"))
+                cells.append("" if a != a else f"{a:.3g} ({b:.3g})")
+            lines.append(f"| {key} | {band} | " + " | ".join(cells) + " |")
+        lines += [""]
     if analysis.sensitivity:
         lines += ["## Sensitivity (SALib)", ""]
         for variant, per in analysis.sensitivity.items():
@@ -247,6 +284,7 @@ def write_report(analysis, out, *, formats=None, command: str | None = None) -> 
 
 
 OPTIMUM_FIGURES = ("optimum_convergence",)
+_TIER_NAMES = {code: name or "none" for name, code in TIER_CODES.items()}
 OPTIMUM_FILES = ("optimum.json", "optimum.md", "optimum.html",
                  *(f"{name}.{fmt}" for name in OPTIMUM_FIGURES for fmt in FORMATS))
 
@@ -268,15 +306,33 @@ def write_optimum_report(optimum, out, *, formats=None, command: str | None = No
     """Write optimum.json, optimum.md, optimum.html and the convergence figure into ``out``."""
     row = optimum.row
     plaus = {k[len("plaus_"):]: v for k, v in row.items() if k.startswith("plaus_")}
-    body = ["## The best set", "", optimum.to_markdown(), "",
-            "## Its screen", "",
-            "| metric | value |", "|---|---:|"]
+    body = ["## The best set", "", "| coordinate | value | range of the study |",
+            "|---|---:|---|"]
+    ranges = {r.name: r for r in optimum.study.ranges}
+    body += [f"| {n} | {_value(n, v)} | {_value(n, ranges[n].low)} - "
+             f"{_value(n, ranges[n].high)} |" for n, v in optimum.point.items()]
+    body += ["", "## Its screen", "", "| metric | value |", "|---|---:|"]
     body += [f"| {k} | {row[k]:.4g} |" for k in ("fraction_stable_and_feasible",
                                                  "fraction_stable", "fraction_marginal",
-                                                 "fraction_feasible", "max_real_eigenvalue")
-             if k in row and isinstance(row[k], float)]
-    body += ["", "## Its knee's kinematics", "", "| quantity | value |", "|---|---:|"]
-    body += [f"| {k} | {v:.4g} |" for k, v in plaus.items() if v == v]
+                                                 "fraction_feasible", "max_real_eigenvalue",
+                                                 "max_Ee", "max_Ef", "fraction_bi_condition",
+                                                 "floquet_radius")
+             if k in row and isinstance(row[k], float) and row[k] == row[k]]
+    body += ["", f"## Its knee's kinematics (tier met: {_TIER_NAMES[int(row['tier'])]})", "",
+             "| quantity | value | band | met |", "|---|---:|---|:-:|"]
+    for key, value in plaus.items():
+        if value != value:
+            continue
+        spec = BANDS.get(key.rsplit("_", 1)[0] if key.endswith(("_min", "_max")) else key)
+        band, met = "", ""
+        if spec is not None:
+            band = f"{spec.low:g}-{spec.high:g}" if spec.high < float("inf") else \
+                f">= {spec.low:g}"
+            met = "yes" if spec.low <= value <= spec.high else "**no**"
+        elif key in DERIVED_BANDS:
+            low, high = DERIVED_BANDS[key][:2]
+            band, met = f"{low:g}-{high:g}", "yes" if low <= value <= high else "**no**"
+        body.append(f"| {key} | {value:.4g} | {band} | {met} |")
     text = document(f"Best {label(optimum.variant)} set inside tier {optimum.tier}",
                     optimum.statement(), "\n".join(body),
                     {"optimum_convergence": "best score per generation"}, None,

@@ -23,6 +23,7 @@ import numpy as np
 
 from kneestab._files import jsonable
 from kneestab._protocol import Reported
+from kneestab.core.parameter_space import BOX
 from kneestab.studies.explore.sampling import problem, unit_points
 from kneestab.studies.explore.screen import METRICS, STATUS, TIER_CODES
 from kneestab.studies.explore.store import read_rows, read_store_study
@@ -94,13 +95,18 @@ class ExploreAnalysis(Reported):
 
     def to_markdown(self) -> str:
         """Per-variant table."""
+        floquet = self.study.floquet
         lines = ["| variant | screened | whole cycle | share | best fraction | median "
-                 "fraction | successes in tier B / C |", "|---|---:|---:|---:|---:|---:|---:|"]
+                 "fraction | successes in tier B / C |"
+                 + (" Floquet-stable successes |" if floquet else ""),
+                 "|---|---:|---:|---:|---:|---:|---:|" + ("---:|" if floquet else "")]
         for v, s in self.variants.items():
             lines.append(f"| {label(v)} | {s['screened']} | {s['whole_cycle_sets']} | "
                          f"{s['whole_cycle_share']:.2%} | {s['best_fraction']:.0%} | "
                          f"{s['median_fraction']:.0%} | {s['successes_tier_B']} / "
-                         f"{s['successes_tier_C']} |")
+                         f"{s['successes_tier_C']} |"
+                         + (f" {s.get('floquet_stable_successes', 0)} of "
+                            f"{s['whole_cycle_sets']} |" if floquet else ""))
         return "\n".join(lines)
 
     def __repr__(self):
@@ -162,7 +168,13 @@ def analyse(out) -> ExploreAnalysis:
                 rows["fraction_bi_condition"][chosen])) if chosen.any() else math.nan)
             s["whole_cycle_sets_where_bi_condition_holds"] = int((holds & whole).sum())
         if best is not None:
-            s["best_point"] = {r.name: float(rows[r.name][best]) for r in study.varied}
+            knee, flexor = variant.split("_", 1)
+            s["best_point"] = {r.name: float(rows[r.name][best]) for r in study.varied
+                               if r.name not in BOX or BOX[r.name].applies_to(knee, flexor)}
+        plaus = [n for n in rows if n.startswith("plaus_")]
+        s["plausibility_medians"] = {
+            n[len("plaus_"):]: {"successes": _median(rows[n][whole]),
+                                "screened": _median(rows[n][chosen])} for n in plaus}
         if "floquet_radius" in rows and study.floquet:
             radius = rows["floquet_radius"][whole]
             s["floquet_stable_successes"] = int((radius < 1).sum())
@@ -175,6 +187,11 @@ def analyse(out) -> ExploreAnalysis:
     if study.method in ("sobol_indices", "morris") and result.complete:
         result.sensitivity = _sensitivity(study, rows)
     return result
+
+
+def _median(values: np.ndarray) -> float:
+    values = values[~np.isnan(values)]
+    return float(np.median(values)) if values.size else math.nan
 
 
 def _headline(study, rows, need, whole: str = "whole_cycle",

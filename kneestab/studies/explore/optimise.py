@@ -105,7 +105,8 @@ def optimise(study: Study, *, client=None, scheduler=None, workers=None,
     seen: dict[bytes, dict] = {}
     history: list[float] = []
     start = time.perf_counter()
-    population = opt.popsize * d
+    # DE's Sobol' initial population: popsize * d rounded up to a power of 2
+    population = 2 ** math.ceil(math.log2(opt.popsize * d))
     total = population * (opt.maxiter + 1)
     with connect(client, scheduler, workers, dashboard) as dask_client:
         n_workers = max(1, len(dask_client.scheduler_info().get("workers", {})))
@@ -129,9 +130,8 @@ def optimise(study: Study, *, client=None, scheduler=None, workers=None,
             _Lookup(), [(0.0, 1.0)] * d, seed=study.seed, maxiter=opt.maxiter,
             popsize=opt.popsize, init="sobol", polish=False, updating="deferred",
             workers=evaluate_population, callback=callback, tol=0.0, atol=0.0)
-    best_row = seen.get(np.asarray(result.x).tobytes())
-    if best_row is None:   # DE returns a member of the population it evaluated
-        best_row = _evaluate(one, plausibility, result.x)[0]
+    # the best set once more, with its Floquet spectral radius (DE's rows have none)
+    best_row = _evaluate(dataclasses.replace(one, floquet=True), plausibility, result.x)[0]
     point = one.points(np.atleast_2d(result.x))[0]
     varied = {r.name: point[r.name] for r in study.varied}
     optimum = Optimum(study, opt.variant, opt.tier, varied,
