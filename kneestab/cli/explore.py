@@ -120,8 +120,6 @@ def run(args) -> int:
             info = explore(study, args.out, scheduler=args.scheduler, workers=args.workers,
                            dashboard=not args.no_dashboard, overwrite=args.overwrite,
                            progress=progress, stop_after=args.stop_after)
-        if info.dashboard:
-            note(f"explore: the Dask dashboard was at {info.dashboard}")
         note(f"explore: {info.computed} chunk(s) computed, {info.resumed} found stored, "
              f"{info.seconds:.1f} s on {info.workers} worker(s)")
     analysis = analyse(args.out)

@@ -190,6 +190,11 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
         spans = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in v["positive_real_eigenvalue_spans_phase"])
         lines.append(f"**{v['label']}**: Re λ > 0 over phase {spans or 'nowhere'} of the cycle"
                      f"{_knee(v)}.")
+        if v.get("fraction_bi_condition") is not None:
+            lines.append(f"- The biarticular condition d ln(Ge fme)/dX < d ln Gf/dX (a "
+                         "stabilising co-activation exists only where it holds, whatever the "
+                         "flexor's strength; `latex(\"bi_condition\", flexor=\"bi\")`) holds "
+                         f"over {_pct(v['fraction_bi_condition'])} of the cycle.")
         for why in v["why_not"].values():
             dom = max(why["dominant_positive_S_term"], key=why["dominant_positive_S_term"].get)
             s_terms = ", ".join(f"{t.replace('_', '-')} {x:.3g}"

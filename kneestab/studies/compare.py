@@ -16,7 +16,15 @@ import numpy as np
 
 from kneestab._progress import Steps, checked
 from kneestab._protocol import Reported
-from kneestab.core import Model, cycle_duration, extensor_for_flexor, finite_range, knee_bend, runs
+from kneestab.core import (
+    Model,
+    biarticular_condition,
+    cycle_duration,
+    extensor_for_flexor,
+    finite_range,
+    knee_bend,
+    runs,
+)
 from kneestab.data.processing import (
     CUTOFF_FORCE,
     CUTOFF_MARKERS,
@@ -123,6 +131,10 @@ class VariantComparison(Reported):
             "fraction_feasible": s["fraction_feasible"],
             "fraction_stable_and_feasible": float(self.ok.mean()),
             "fraction_marginal": s["fraction_marginal"],
+            # the biarticular flexor's analytic condition (derivations: bi_condition): where
+            # it fails no flexor strength gives a stabilising co-activation
+            "fraction_bi_condition": (float(biarticular_condition(self.result).mean())
+                                      if self.flexor == "bi" else None),
             "whole_cycle_stable_and_feasible": self.whole_cycle,
             "plausibility": self.plausibility.to_dict(),
             "Ee_range": s["Ee_range"], "Ef_range": s["Ef_range"],

@@ -91,8 +91,8 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
                                         plausibility, key=f"kneestab-{study.digest[:12]}-"
                                         f"chunk-{index}", retries=2)
             futures[future] = index
-        report(progress, sets_done, total, f"{len(todo)} chunks on {n_workers} "
-               "worker(s)")
+        report(progress, sets_done, total, f"{len(todo)} chunks on {n_workers} worker(s)"
+               + (f"; Dask dashboard at {link}" if link else ""))
         computed = 0
         # on this client's loop: as_completed's default is the current client's (another one
         # inside a `with Client(...)`), and a result lost with its worker and recomputed
