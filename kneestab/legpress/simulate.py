@@ -15,7 +15,7 @@ import numpy as np
 from kneestab._validate import finite
 from kneestab.data import LegPressTrial
 from kneestab.dynamics import cvodes
-from kneestab.errors import InputError, IntegrationError, ParameterError
+from kneestab.errors import InputError, IntegrationError, ParameterError, RangeError
 from kneestab.legpress.model import (
     MIN_SAMPLES,
     TRIAL_PARAMETERS,
@@ -158,6 +158,10 @@ def simulate_legpress(params: Mapping | None, load_mass: float, inclination: flo
                              "or lower X0")
         t, X = t[:n], x[0]
         F = sample(X, x[1], t, vec)["F"]
+    if not np.isfinite(F).all():   # the folded leg (X -> 0, below ~1e-9 m): no silent NaN
+        i = int(np.argmax(~np.isfinite(F)))
+        raise RangeError(f"X[{i}] = {X[i]:.6g} m is too close to the end of the hinge knee's "
+                         f"range ({lo:.6g}, {hi:.6g}) m: the model's force is undefined there")
     meta = {"truth": {n_: values[n_] for n_ in fitted_names()},
             "params": {k_: v for k_, v in values.items() if k_ not in TRIAL_PARAMETERS},
             "initial_activation": A0, "X_exact": X.copy(), "F_exact": F.copy(),

@@ -725,6 +725,7 @@ def test_read_trial_c3d(case):
                                             max_size=2)))
 @example(85.0, 1.0, 0.6, 1.6e8, 10.0, "concentric", None, None)  # was a hang: 1.6e9 samples
 @example(85.0, 1.0, 0.6, 1e300, 1e300, "concentric", None, None)  # was an OverflowError
+@example(1.0, 0.0, 5e-324, 0.8, 10.0, "isometric", None, None)  # was a NaN force: a folded leg
 def test_simulate_legpress(load, incl, X0, duration, rate, kind, noise, params):
     from kneestab import legpress
     out = run("simulate_legpress",
