@@ -23,22 +23,12 @@ pulley has Fpt/Fq = 1 at every angle, so the hinge cannot meet the 70 deg band: 
 property of the model, reported as such. A flexion outside a variant's valid range gives an
 entry that is not met and says why.
 
-Numerics. ``kinematics(X)`` gives the flexion as a function of X (decreasing); the quantities
-are wanted at given flexions (every band's angles on a :data:`FLEXION_STEP` grid, 10-90 deg),
-so the map is inverted for all of them at once (``kinematics_at_flexion``). The first
-kinematics call is at the hinge-equivalent guesses psi = theta, psi(X) the law-of-cosines
-angle of the hip-ankle distance: exact for the hinge, which needs no other call. For the
-four-bar psi - theta is a few degrees and smooth: cubic Hermite interpolation of psi(theta)
-through what the first call reached (slope dpsi/dtheta = X h_F / (lo lu sin psi), h_F the
-ground reaction force's moment arm about the ICR, since dX/dtheta = -h_F) lands within 1e-8 rad
-on the defaults (6e-7 rad anywhere in the box), and one Newton step brings every angle to
-:data:`FLEXION_TOLERANCE`: three kinematics calls. (scipy's brentq per angle would need some
-40 kernel calls per angle. Carrying the second call to the targets by a first-order step
-instead of the third call was measured too: 6e-10 of each quantity's scale, and it saved
-under 6 % of the time, the step's array work costing most of the call it saves.) With the one
-``evaluate`` call for f_l: two kernel calls for the hinge, four for the four-bar. The extrema
-over an interval are taken on the grid, an interior one refined on the quartic through the
-five samples about it (4e-9 of the value against a hand calculation).
+Numerics. The quantities are wanted at given flexions (every band's angles on a
+:data:`FLEXION_STEP` grid, 10-90 deg) while ``kinematics`` takes X: ``core.flexion`` inverts
+the map for all of them at once (one kinematics call for the hinge, three for the four-bar).
+With the one ``evaluate`` call for f_l: two kernel calls for the hinge, four for the four-bar.
+The extrema over an interval are taken on the grid, an interior one refined on the quartic
+through the five samples about it (4e-9 of the value against a hand calculation).
 """
 from __future__ import annotations
 
@@ -53,13 +43,14 @@ from kneestab._files import jsonable
 from kneestab._protocol import Reported
 from kneestab._validate import known_name, vector
 from kneestab.core import parameter_space as space
+from kneestab.core.flexion import FLEXION_STEP, kinematics_at_flexion, shown_degrees
+from kneestab.core.parameter_space import DEG
 from kneestab.core.trajectories import knee_bend
-from kneestab.errors import InputError, KernelError, RangeError
+from kneestab.errors import InputError, RangeError
 
 if TYPE_CHECKING:
     from kneestab.core.model import Model
 
-DEG = math.pi / 180
 #: the tiers, lowest first; each includes the ones before it
 TIERS = ("A", "B", "C")
 TIER_MEANING = {"A": "parameters inside the box", "B": "kinematics inside the bands",
@@ -110,22 +101,8 @@ LIGAMENTS = {"acl_length": ("ACL length", "mm"), "pcl_length": ("PCL length", "m
 VALUE_KEYS = ("fpt_fq_10", "fpt_fq_70", "ext_arm_10_45_min", "ext_arm_10_45_max",
               "ext_arm_90", "flexor_arm_min", "flexor_arm_max", "fl_top", "acl_length",
               "pcl_length", "link_ratio")
-#: spacing of the target flexion angles over which the interval extrema are taken
-FLEXION_STEP = 2.5 * DEG
-#: |flexion reached - target| accepted after the Newton steps (rad): the flexion is
-#: rounded to about eps X / h_F, some 1e-14 rad at 10 deg
-FLEXION_TOLERANCE = 1e-12
-#: Newton steps at most (one kinematics call each)
-NEWTON_STEPS = 5
-#: the table stops at this hinge-equivalent flexion (the hinge's range reaches the folded
-#: leg at 180 deg, which no knee bend comes near) and stays this far inside an open range
-TABLE_END, OPEN_INSET = 150 * DEG, 0.05 * DEG
 #: shown units: factor from the SI unit
 SHOWN = {"cm": 100.0, "mm": 1000.0, "": 1.0}
-
-
-def _deg(x: float) -> str:
-    return f"{x / DEG:.4g}°"
 
 
 @dataclass(frozen=True)
@@ -343,95 +320,6 @@ def bands_markdown() -> str:
 
 
 # --- the computation ---------------------------------------------------------------------------
-def _psi(X, lo: float, lu: float):
-    """Hinge-equivalent flexion of leg extension X (the law-of-cosines angle)."""
-    s = ((lo + lu) ** 2 - X * X) / (4 * lo * lu)
-    return 2 * np.arcsin(np.sqrt(np.minimum(np.maximum(s, 0.0), 1.0)))
-
-
-def _psi_scalar(X: float, lo: float, lu: float) -> float:
-    s = ((lo + lu) ** 2 - X * X) / (4 * lo * lu)
-    return 2 * math.asin(math.sqrt(min(max(s, 0.0), 1.0)))
-
-
-def _extension(psi, lo: float, lu: float):
-    """Leg extension of hinge-equivalent flexion psi (< pi)."""
-    return np.sqrt(lo * lo + lu * lu + 2 * lo * lu * np.cos(psi))
-
-
-def _hermite(x, nodes, y, dy):
-    """Cubic Hermite interpolation of y(nodes) with slopes dy at x (nodes increasing;
-    beyond the ends the end intervals' cubics)."""
-    k = np.minimum(np.maximum(np.searchsorted(nodes, x, side="right") - 1, 0), nodes.size - 2)
-    h = nodes[k + 1] - nodes[k]
-    s = (x - nodes[k]) / h
-    r = 1 - s
-    return (r * r * ((1 + 2 * s) * y[k] + s * h * dy[k])
-            + s * s * ((3 - 2 * s) * y[k + 1] - r * h * dy[k + 1]))
-
-
-def kinematics_at_flexion(model: Model, flexion) -> tuple[dict[str, np.ndarray], np.ndarray,
-                                                           tuple[float, float]]:
-    """``model.kinematics`` at flexion angles (rad, increasing): the kinematics, with ``X``,
-    at the angles inside the valid range; the mask of those angles; the flexion at the
-    range's ends (rad) where an angle lay beyond one, else NaN.
-
-    The first kinematics call is at the hinge-equivalent guesses psi = theta (exact for the
-    hinge) and two :data:`FLEXION_STEP` s beyond the first and the last angle, each clipped
-    into the range (an open end :data:`OPEN_INSET` inside it, the far end at most
-    :data:`TABLE_END`): a guess clipped onto an end gives that end's flexion, which
-    settles which angles lie beyond it. Cubic Hermite interpolation of psi(theta) through
-    what the call reached (slope dpsi/dtheta = X h_F / (lo lu sin psi), as dX/dtheta =
-    -h_F) gives the next guesses, Newton steps the ones after, every angle at once, until
-    the flexion reached is within :data:`FLEXION_TOLERANCE` of the target. ``KernelError``
-    if it is not after :data:`NEWTON_STEPS` steps, or if the flexion does not fall with X.
-    The range's ends are evaluated only when an angle lies near or beyond them."""
-    theta = np.asarray(flexion, dtype=np.float64)
-    p = model.params
-    lo, lu = float(p["lo"]), float(p["lu"])
-    X_lo, X_hi = model.valid_range
-    psi_a, psi_b = _psi_scalar(X_hi, lo, lu), _psi_scalar(X_lo, lo, lu)
-    if not model.metadata["range"]["closed"]:
-        psi_a, psi_b = psi_a + OPEN_INSET, psi_b - OPEN_INSET
-    psi_b = min(psi_b, TABLE_END)
-    s = FLEXION_STEP
-    guess = np.concatenate(([theta[0] - 2 * s, theta[0] - s], theta,
-                            [theta[-1] + s, theta[-1] + 2 * s]))
-    psi = np.minimum(np.maximum(guess, psi_a), psi_b)
-    X = np.minimum(np.maximum(_extension(psi, lo, lu), X_lo), X_hi)
-    kin = model.kinematics(X)
-    reached = kin["flexion"]
-    ends = (float(reached[0]) if guess[0] <= psi_a else math.nan,
-            float(reached[-1]) if guess[-1] >= psi_b else math.nan)
-    tol = FLEXION_TOLERANCE                              # an angle on an end is inside
-    inside = ~((theta < ends[0] - tol) | (theta > ends[1] + tol))    # NaN: no end near
-    found = np.flatnonzero(inside)                       # one block: the angles increase
-    rows = slice(int(found[0]) + 2, int(found[-1]) + 3) if found.size else slice(0, 0)
-    target = theta[rows.start - 2:rows.stop - 2] if found.size else theta[:0]
-    if target.size == 0 or float(np.max(np.abs(reached[rows] - target))) <= tol:
-        return {**{k: v[rows] for k, v in kin.items()}, "X": X[rows]}, inside, ends
-    step = np.diff(reached)
-    if np.any(step < 0):
-        raise KernelError(f"{model!r}: the flexion does not decrease monotonically with X "
-                          "over the valid range; cannot invert it")
-    psi = _psi(X, lo, lu)
-    slope = X * kin["grf_moment_arm"] / (lo * lu * np.sin(psi))
-    keep = np.concatenate(([True], step > 0))            # guesses clipped onto an end: once
-    psi = np.minimum(np.maximum(_hermite(target, reached[keep], psi[keep], slope[keep]),
-                                psi_a), psi_b)
-    for _ in range(NEWTON_STEPS):
-        X = np.minimum(np.maximum(_extension(psi, lo, lu), X_lo), X_hi)
-        kin = model.kinematics(X)
-        miss = kin["flexion"] - target
-        if float(np.max(np.abs(miss))) <= FLEXION_TOLERANCE:
-            return {**kin, "X": X}, inside, ends
-        psi = np.minimum(np.maximum(
-            psi - miss * X * kin["grf_moment_arm"] / (lo * lu * np.sin(psi)), psi_a), psi_b)
-    i = int(np.argmax(np.abs(miss)))
-    raise KernelError(f"{model!r}: the flexion {_deg(target[i])} was not reached "
-                      f"(off by {abs(miss[i]):.3g} rad after {NEWTON_STEPS} Newton steps)")
-
-
 #: values at s = -2..2 -> the coefficients of the quartic through them (in powers of s)
 _QUARTIC = np.linalg.inv(np.vander(np.arange(-2.0, 3.0), 5, increasing=True))
 
@@ -491,10 +379,10 @@ GRID, _PICKS = _grid()
 
 
 def _range_note(angles: np.ndarray, knee: str, ends) -> str:
-    what = (f"{_deg(angles.min())}-{_deg(angles.max())}" if angles.size > 1
-            else _deg(angles[0]))
-    where = (f"it starts at {_deg(ends[0])}" if angles.min() < ends[0]
-             else f"it ends at {_deg(ends[1])}")
+    what = (f"{shown_degrees(angles.min())}-{shown_degrees(angles.max())}" if angles.size > 1
+            else shown_degrees(angles[0]))
+    where = (f"it starts at {shown_degrees(ends[0])}" if angles.min() < ends[0]
+             else f"it ends at {shown_degrees(ends[1])}")
     return f"{what} flexion is outside the {knee} knee's valid range ({where})"
 
 

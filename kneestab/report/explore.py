@@ -150,6 +150,21 @@ def sensitivity_figure(analysis, metric: str = "fraction_stable_and_feasible", t
     return fig
 
 
+def _band_of(key: str) -> tuple[float | None, float | None]:
+    """(low, high) SI of a ``Plausibility.values()`` key (an interval's ``_min``/``_max`` share
+    their band), or (None, None)."""
+    spec = BANDS.get(key.rsplit("_", 1)[0] if key.endswith(("_min", "_max")) else key)
+    if spec is not None:
+        return spec.low, spec.high
+    return DERIVED_BANDS[key][:2] if key in DERIVED_BANDS else (None, None)
+
+
+def _band_text(low, high) -> str:
+    if low is None:
+        return ""
+    return f"{low:g}-{high:g}" if high < float("inf") else f">= {low:g}"
+
+
 def _value(name: str, value: float) -> str:
     c = BOX.get(name)
     if c is not None and c.unit == "rad":
@@ -238,11 +253,7 @@ def _markdown(analysis, command) -> str:
                   "|---|---|" + "---:|" * len(won)]
         keys = list(dict.fromkeys(k for s in won.values() for k in s["plausibility_medians"]))
         for key in keys:
-            spec = BANDS.get(key.rsplit("_", 1)[0] if key.endswith(("_min", "_max")) else key)
-            band = "" if spec is None else (f"{spec.low:g}-{spec.high:g}"
-                                            if spec.high < float("inf") else f">= {spec.low:g}")
-            if spec is None and key in DERIVED_BANDS:
-                band = f"{DERIVED_BANDS[key][0]:g}-{DERIVED_BANDS[key][1]:g}"
+            band = _band_text(*_band_of(key))
             cells = []
             for s in won.values():
                 m = s["plausibility_medians"].get(key, {})
@@ -323,16 +334,9 @@ def write_optimum_report(optimum, out, *, formats=None, command: str | None = No
     for key, value in plaus.items():
         if value != value:
             continue
-        spec = BANDS.get(key.rsplit("_", 1)[0] if key.endswith(("_min", "_max")) else key)
-        band, met = "", ""
-        if spec is not None:
-            band = f"{spec.low:g}-{spec.high:g}" if spec.high < float("inf") else \
-                f">= {spec.low:g}"
-            met = "yes" if spec.low <= value <= spec.high else "**no**"
-        elif key in DERIVED_BANDS:
-            low, high = DERIVED_BANDS[key][:2]
-            band, met = f"{low:g}-{high:g}", "yes" if low <= value <= high else "**no**"
-        body.append(f"| {key} | {value:.4g} | {band} | {met} |")
+        low, high = _band_of(key)
+        met = "" if low is None else ("yes" if low <= value <= high else "**no**")
+        body.append(f"| {key} | {value:.4g} | {_band_text(low, high)} | {met} |")
     text = document(f"Best {label(optimum.variant)} set inside tier {optimum.tier}",
                     optimum.statement(), "\n".join(body),
                     {"optimum_convergence": "best score per generation"}, None,

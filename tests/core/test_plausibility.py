@@ -17,6 +17,7 @@ import pytest
 from scipy.optimize import brentq, minimize_scalar
 
 import kneestab
+from kneestab.core import flexion
 from kneestab.core import parameter_space as space
 from kneestab.core import plausibility as pl
 from kneestab.core.plausibility import BANDS, VALUE_KEYS, Plausibility
@@ -196,9 +197,9 @@ def test_point_values_match_the_hand_calculation(defaults, knee):
 def test_kinematics_at_flexion_match_the_hand_calculation(knee, angle):
     """The inversion itself: every quantity at 10, 45, 70 and 90 deg to ~1e-9."""
     model = kneestab.Model(knee, "mono")
-    kin, inside, _ = pl.kinematics_at_flexion(model, np.array([angle * DEG]))
+    kin, inside, _ = flexion.kinematics_at_flexion(model, np.array([angle * DEG]))
     assert inside.all()
-    assert kin["flexion"][0] == pytest.approx(angle * DEG, abs=pl.FLEXION_TOLERANCE)
+    assert kin["flexion"][0] == pytest.approx(angle * DEG, abs=flexion.FLEXION_TOLERANCE)
     expected = hand(knee)(angle * DEG, model.params)
     for name in ("X", "patella_force_ratio", "effective_extensor_moment_arm",
                  "flexor_moment_arm"):

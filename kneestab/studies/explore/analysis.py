@@ -24,13 +24,11 @@ import numpy as np
 from kneestab._files import jsonable
 from kneestab._protocol import Reported
 from kneestab.core.parameter_space import BOX
+from kneestab.studies.compare import LABELS
 from kneestab.studies.explore.sampling import problem, unit_points
 from kneestab.studies.explore.screen import METRICS, STATUS, TIER_CODES
 from kneestab.studies.explore.store import read_rows, read_store_study
 
-LABELS = {"hinge_mono": "HJ mono", "hinge_bi": "HJ bi", "mcr_mono": "MCR mono",
-          "mcr_bi": "MCR bi", "hinge_bi_geometric": "HJ bi (geometric)",
-          "mcr_bi_geometric": "MCR bi (geometric)"}
 #: metrics given Sobol / Morris indices
 SENSITIVITY_METRICS = ("fraction_stable_and_feasible", "fraction_stable")
 #: coordinates listed as "what the successes share", by KS distance
@@ -38,7 +36,8 @@ SHARED_TOP = 6
 
 
 def label(variant: str) -> str:
-    return LABELS.get(variant, variant)
+    """The comparison's label of a variant name ("mcr_bi" -> "MCR bi")."""
+    return LABELS.get(tuple(variant.split("_", 1)), variant)
 
 
 @dataclass(repr=False)

@@ -129,10 +129,6 @@ class Study:
         the same for any chunk, but a store is split by it, so it is included)."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
 
-    def variant_parts(self, variant: str) -> tuple[str, str]:
-        knee, flexor = variant.split("_", 1)
-        return knee, flexor
-
     def points(self, unit: np.ndarray) -> list[dict[str, float]]:
         """Parameter sets (coordinate name -> SI value) of rows of the unit cube."""
         varied = self.varied
@@ -374,7 +370,7 @@ def probe_geometry(study: Study) -> None:
     unit = qmc.Sobol(len(study.varied), seed=12345).random(PROBE_POINTS)
     points = study.points(unit)
     for variant in study.variants:
-        knee, flexor = study.variant_parts(variant)
+        knee, flexor = variant.split("_", 1)
         model = Model(knee=knee, flexor=flexor)
         first = None
         for point in points:
