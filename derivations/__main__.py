@@ -3,6 +3,8 @@
 Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <variant>.c          the variant's kernels (prepare, sample, kinematics) in one translation
                        unit, compiled on first use of that variant
+  <variant>_vector.c   the sample and kinematics kernels again, each instruction on a vector
+                       of samples (``simd_c``), compiled into the same library
   <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), the
@@ -31,6 +33,7 @@ import sympy as sp
 from . import latex, legpress, names
 from .dynamics import INPUTS as DYNAMICS_INPUTS
 from .dynamics import STATE, dynamics_function, with_derivatives
+from .simd_c import block_source
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
 
@@ -77,6 +80,7 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) 
                    "fields": names.sample_fields(variant.sample.output_names),
                    "undefined_where_unsolvable": list(names.UNDEFINED_WHERE_UNSOLVABLE)},
         "c_source": f"{variant.name}.c",
+        "vector_source": f"{variant.name}_vector.c",
         "dynamics": {"function": dynamics_fn.name(), "c_source": f"{dynamics_fn.name()}.c",
                      "state": STATE, "inputs": DYNAMICS_INPUTS},
         "kinematics": {"function": kinematics_fn.name(), "outputs": KINEMATICS,
@@ -130,6 +134,7 @@ def derive(out: Path) -> dict:
             clock.step(f"{variant.name}: LaTeX and metadata")
             functions += fns + [dynamics]
             artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
+            artefacts[f"{variant.name}_vector.c"] = block_source(fns[1:]).encode()
             artefacts[f"{dynamics.name()}.c"] = _c_code(dynamics.name(),
                                                         with_derivatives(dynamics))
     artefacts["names.json"] = (json.dumps(names.vocabulary(), indent=1) + "\n").encode()

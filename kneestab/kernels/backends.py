@@ -1,7 +1,8 @@
 """Running the generated kernels: compiled C (default) or CasADi's interpreter (fallback).
 
 ``Kernels.for_variant`` compiles a variant on its first use (``kneestab.kernels.cache``) and
-drives it by the C batch loop through ctypes; if no compiler is found or compiling fails, the
+drives it through ctypes: the sample and kinematics kernels in their vector form (``ks_blocks``,
+each instruction on a vector of samples), prepare by the scalar batch loop (``ks_batch``); if no compiler is found or compiling fails, the
 ``.casadi`` files are run by CasADi's interpreter, with one warning.
 ``KNEESTAB_BACKEND=compiled|interpreter`` forces one (``kneestab.config``).
 """
@@ -25,14 +26,23 @@ from kneestab.kernels.cache import build_library
 SAMPLES_PER_THREAD = 20_000
 
 
+def _pointers(arrays: list[np.ndarray], ctype=ctypes.c_void_p):
+    return (ctype * max(len(arrays), 1))(*[a.ctypes.data for a in arrays])
+
+
+def _longs(values) -> ctypes.Array:
+    values = list(values)
+    return (ctypes.c_longlong * max(len(values), 1))(*values)
+
+
 class CompiledBackend:
-    """One variant's kernels driven by the C batch loop on NumPy buffers (ctypes)."""
+    """One variant's kernels driven by the C batch loops on NumPy buffers (ctypes)."""
     name = "compiled"
 
     def __init__(self, library: Path, load_as: str | None = None):
         self.library = library
         self._lib = ctypes.CDLL(load_as or str(library.resolve()))
-        if self._lib.ks_abi_version() != 2:
+        if self._lib.ks_abi_version() != 3:
             raise KernelError(f"{library} has an unexpected ABI version")
         self._batch = self._lib.ks_batch
         self._batch.restype = ctypes.c_int
@@ -40,43 +50,91 @@ class CompiledBackend:
                                 ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
                                 ctypes.c_int, ctypes.c_longlong, ctypes.c_int,
                                 ctypes.POINTER(ctypes.c_longlong)]
-        self._fns: dict[str, tuple[int, int]] = {}
+        self._blocks = self._lib.ks_blocks
+        self._blocks.restype = ctypes.c_int
+        self._blocks.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
+                                 ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
+                                 ctypes.c_longlong, ctypes.c_longlong, ctypes.c_int,
+                                 ctypes.POINTER(ctypes.c_longlong)]
+        #: samples per vector instruction (4 with AVX2), 0 if the compiler had no vector types
+        self.vector_width = int(self._lib.ks_blocks_available())
+        self._fns: dict[str, tuple[int, int, int | None]] = {}
 
-    def _function(self, name: str) -> tuple[int, int]:
+    def _function(self, name: str) -> tuple[int, int, int | None]:
+        """The scalar function, its work-size query and its vector form (None: none)."""
         if name not in self._fns:
             f = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
             w = ctypes.cast(getattr(self._lib, name + "_work"), ctypes.c_void_p).value
-            self._fns[name] = (f, w)
+            block = None
+            if self.vector_width and hasattr(self._lib, name + "_block"):
+                block = ctypes.cast(getattr(self._lib, name + "_block"), ctypes.c_void_p).value
+            self._fns[name] = (f, w, block)
         return self._fns[name]
 
+    def has_vector_form(self, function: str) -> bool:
+        return self._function(function)[2] is not None
+
     def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
-            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+            n_out: int, threads: int, vector: bool = True) -> tuple[np.ndarray, int]:
         """Evaluate ``function`` on n samples.
 
         ``fields``: one float64 array per sample input, of length n or 1 (broadcast), or one
         C-contiguous float64 array (inputs, n) whose rows are the inputs (the parameter vector
         of ``prepare`` as (k, 1): its row pointers are arithmetic, where a list of k arrays
         costs ~3 us per input in ctypes, 70 % of a prepare call).
+        ``vector``: the vector form where the kernel has one (False: the scalar loop, which
+        the tests compare it with).
         Returns the outputs (n_out, n) and the number of non-finite (NaN or inf) outputs.
         """
+        if vector and not isinstance(fields, np.ndarray) and self.has_vector_form(function):
+            return self.run_sets(function, fields, n, 1, fixed, n_out, threads)
         if isinstance(fields, np.ndarray):
             rows = np.ascontiguousarray(fields, dtype=np.float64)
             base, step, count = rows.ctypes.data, rows.strides[0], rows.shape[0]
-            strides = (ctypes.c_longlong * count)(*([0 if rows.shape[1] == 1 else 1] * count))
+            strides = _longs([0 if rows.shape[1] == 1 else 1] * count)
             field_ptrs = (ctypes.c_void_p * count)(*range(base, base + step * count, step))
             fields = rows   # kept alive through the call
         else:
             fields = [np.ascontiguousarray(x, dtype=np.float64) for x in fields]
-            strides = (ctypes.c_longlong * len(fields))(*[0 if x.size == 1 else 1
-                                                           for x in fields])
-            field_ptrs = (ctypes.c_void_p * len(fields))(*[x.ctypes.data for x in fields])
+            strides = _longs(0 if x.size == 1 else 1 for x in fields)
+            field_ptrs = _pointers(fields)
         fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
-        fixed_ptrs = (ctypes.c_void_p * max(len(fixed), 1))(*[x.ctypes.data for x in fixed])
         out = np.empty((n_out, n), dtype=np.float64)
         nan_count = ctypes.c_longlong(0)
-        f, w = self._function(function)
-        status = self._batch(f, w, field_ptrs, strides, len(fields), fixed_ptrs, len(fixed),
-                             out.ctypes.data, n_out, n, threads, ctypes.byref(nan_count))
+        f, w, _ = self._function(function)
+        status = self._batch(f, w, field_ptrs, strides, len(fields), _pointers(fixed),
+                             len(fixed), out.ctypes.data, n_out, n, threads,
+                             ctypes.byref(nan_count))
+        if status != 0:
+            raise KernelError(f"kernel {function} failed with status {status}")
+        return out, nan_count.value
+
+    def run_sets(self, function: str, fields: list[np.ndarray], per_set: int, n_sets: int,
+                 fixed: list[np.ndarray], n_out: int,
+                 threads: int) -> tuple[np.ndarray, int]:
+        """Evaluate ``function`` (which has a vector form) on ``n_sets`` sets of ``per_set``
+        samples, set s with its own constant inputs.
+
+        ``fields``: per sample input one float64 array of length 1 (the same value for all),
+        ``per_set`` (one trajectory for every set) or ``n_sets * per_set``. ``fixed``: per
+        constant input a 1-D array (the same for every set) or a C-contiguous (n_sets, k)
+        array whose row s is set s's. Returns the outputs (n_out, n_sets * per_set), set s in
+        columns [s * per_set, (s + 1) * per_set), and the number of non-finite outputs.
+        """
+        n = per_set * n_sets
+        fields = [np.ascontiguousarray(x, dtype=np.float64).ravel() for x in fields]
+        for x in fields:
+            if x.size not in (1, per_set, n):
+                raise KernelError(f"a field of {x.size} values for {n_sets} sets of {per_set}")
+        periods = _longs(x.size for x in fields)
+        fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
+        steps = _longs(x.shape[1] if x.ndim == 2 else 0 for x in fixed)
+        out = np.empty((n_out, n), dtype=np.float64)
+        nan_count = ctypes.c_longlong(0)
+        block = self._function(function)[2]
+        status = self._blocks(block, _pointers(fields), periods, len(fields), _pointers(fixed),
+                              steps, len(fixed), out.ctypes.data, n, max(per_set, 1), threads,
+                              ctypes.byref(nan_count))
         if status != 0:
             raise KernelError(f"kernel {function} failed with status {status}")
         return out, nan_count.value

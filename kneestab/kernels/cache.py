@@ -1,15 +1,17 @@
 """The compile cache: each variant's generated C built once per machine into a per-user folder.
 
-Each variant's C (``generated/<variant>.c``) and the batch driver ``csrc/batch.c`` are
-compiled with the system C compiler on first use of the variant, once, into a per-user cache
+Each variant's C (``generated/<variant>.c``, its vector form ``<variant>_vector.c``) and the
+batch driver ``csrc/batch.c`` are compiled with the system C compiler on first use of the variant, once, into a per-user cache
 (``KNEESTAB_CACHE``, default ``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources,
-the compiler and its version, the flags, CasADi's version and the platform. A file lock lets
+the compiler and its version, the flags, the instruction set the compiler targets (the
+library is built for the machine the cache lives on), CasADi's version and the platform. A file lock lets
 one process compile while concurrent first users wait; the library is written under a
 temporary name and moved into place atomically, its SHA-256 written last, and a library whose
 digest does not match is rebuilt rather than loaded.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
@@ -25,10 +27,13 @@ from kneestab._progress import logger
 from kneestab.errors import BackendWarning, KernelError
 from kneestab.kernels.artefacts import Artefacts
 
-#: -fno-semantic-interposition lets gcc inline CasADi's exported helpers (casadi_sq, ...)
-CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-semantic-interposition"]
-#: below this many samples per thread, extra threads cost more than they save
-SAMPLES_PER_THREAD = 20_000
+#: -fno-semantic-interposition lets gcc inline CasADi's exported helpers (casadi_sq, ...);
+#: -ffp-contract=off: no fused multiply-add, so the vector and the scalar kernels round alike;
+#: -fno-math-errno: sqrt is one (vector) instruction (errno is never read; NaN stays NaN)
+CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-semantic-interposition",
+          "-ffp-contract=off", "-fno-math-errno"]
+#: the machine's own instruction set (AVX2: 4 samples per vector), where the compiler has it
+NATIVE = ["-march=native"]
 
 
 def _csrc() -> Path:
@@ -119,6 +124,22 @@ def _compiler_identity(cc: list[str]) -> str:
     return " ".join(cc) + "\n" + out.stdout.splitlines()[0] if out.stdout else " ".join(cc)
 
 
+@functools.lru_cache(maxsize=None)
+def target_flags(cc: tuple[str, ...]) -> tuple[tuple[str, ...], str]:
+    """``NATIVE`` if the compiler accepts it (else nothing) and the macros it then predefines,
+    which name the instruction set (``__AVX2__``, ...): part of the cache key, so a cache
+    shared by machines with other processors never hands one a library it cannot run."""
+    for extra in (NATIVE, []):
+        try:
+            out = subprocess.run([*cc, *extra, "-dM", "-E", "-x", "c", os.devnull],
+                                 capture_output=True, text=True, timeout=60)
+        except (OSError, subprocess.SubprocessError):
+            break
+        if out.returncode == 0:
+            return tuple(extra), "".join(sorted(out.stdout.splitlines(keepends=True)))
+    return (), ""
+
+
 def _casadi_version() -> str:
     """CasADi's version without importing it (an import costs ~0.1 s)."""
     from importlib import metadata
@@ -140,14 +161,17 @@ def build_library(artefacts: Artefacts, variant: str,
         raise KernelError("no C compiler found (set CC, or install gcc/cc)")
     meta = artefacts.variants[variant]
     if part == "kernels":
-        c_name, extra = meta["c_source"], [_csrc()]
+        c_names, extra = [meta["c_source"], meta["vector_source"]], [_csrc()]
     elif part == "dynamics":
-        c_name, extra = meta["dynamics"]["c_source"], []
+        c_names, extra = [meta["dynamics"]["c_source"]], []
     else:
         raise KernelError(f"unknown library part {part!r}: 'kernels' or 'dynamics'")
-    sources = [artefacts.bytes(c_name)] + [p.read_bytes() for p in extra]
+    sources = [artefacts.bytes(c_name) for c_name in c_names] + [p.read_bytes() for p in extra]
+    native, target = target_flags(tuple(cc))
+    flags = CFLAGS + list(native)
     key = hashlib.sha256()
-    for piece in sources + [_compiler_identity(cc).encode(), " ".join(CFLAGS).encode(),
+    for piece in sources + [_compiler_identity(cc).encode(), " ".join(flags).encode(),
+                            target.encode(),
                             _casadi_version().encode(), platform.platform().encode(),
                             platform.machine().encode()]:
         key.update(hashlib.sha256(piece).digest())
@@ -164,10 +188,11 @@ def build_library(artefacts: Artefacts, variant: str,
             return target
         stale = target.exists()
         with tempfile.TemporaryDirectory(dir=cache, prefix=".build-") as tmp:
-            c_file = Path(tmp, c_name)
-            c_file.write_bytes(sources[0])
+            c_files = [Path(tmp, c_name) for c_name in c_names]
+            for c_file, source in zip(c_files, sources):
+                c_file.write_bytes(source)
             lib_tmp = Path(tmp, "kneestab.so")
-            cmd = cc + CFLAGS + [str(c_file), *map(str, extra), "-o", str(lib_tmp), "-lm"]
+            cmd = cc + flags + [*map(str, c_files + extra), "-o", str(lib_tmp), "-lm"]
             logger.info("compiling %s: %s", name, " ".join(cmd))
             try:
                 out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
