@@ -53,7 +53,7 @@ _EXPRESSIONS = {
     ca.OP_CONSTPOW: "ks_pow({0}, {1})", ca.OP_POW: "ks_pow({0}, {1})",
 }
 _EXPRESSIONS.update({getattr(ca, f"OP_{name.upper()}"):
-                     f"ks_{name}({', '.join('{%d}' % i for i in range(arity))})"
+                     "ks_" + name + "(" + ", ".join("{" + str(i) + "}" for i in range(arity)) + ")"
                      for name, arity in LIBMVEC.items()})
 
 

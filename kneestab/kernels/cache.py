@@ -124,7 +124,7 @@ def _compiler_identity(cc: list[str]) -> str:
     return " ".join(cc) + "\n" + out.stdout.splitlines()[0] if out.stdout else " ".join(cc)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def target_flags(cc: tuple[str, ...]) -> tuple[tuple[str, ...], str]:
     """``NATIVE`` if the compiler accepts it (else nothing) and the macros it then predefines,
     which name the instruction set (``__AVX2__``, ...): part of the cache key, so a cache
