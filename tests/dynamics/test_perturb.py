@@ -1,5 +1,5 @@
-"""Perturbations of the cycle and recovery metrics (issue 4, §1), and the per-variant cycle
-study behind the compare report's dynamic section."""
+"""Perturbations of the cycle and recovery metrics (issue 4, §1; their accuracy, issue 15
+§4), and the per-variant cycle study behind the compare report's dynamic section."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 
 import kneestab
 from kneestab import InputError
-from kneestab.dynamics import Perturbation, Response, cycle_floquet, perturbation_response
+from kneestab.dynamics import Perturbation, Response, cvodes, cycle_floquet, perturbation_response
 from kneestab.errors import NoCycleError
 from kneestab.studies.cycle import reproducing_course, study
 
@@ -27,19 +27,101 @@ def mcr_bi():
     return _coactivated("mcr", "bi")
 
 
-def test_small_step_decays_at_the_rate_of_the_floquet_multipliers(mcr_bi):
-    """Linear regime: the per-cycle factor of the deviation's peaks approaches the spectral
-    radius of the monodromy matrix (0.32 here), and the motion returns."""
+@pytest.fixture(scope="module")
+def mcr_bi_floquet(mcr_bi):
     m, t, X, V, FG, Ee, Ef = mcr_bi
-    rho = cycle_floquet(m, t, Ee, Ef, (X[0], V[0])).spectral_radius
-    r = perturbation_response(m, t, Ee, Ef, (X[0], V[0]), Perturbation("X", 1e-5, 0.25),
-                              cycles=6)
+    return cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+
+
+@pytest.fixture(scope="module")
+def hinge_mono():
+    return _coactivated("hinge", "mono")
+
+
+@pytest.mark.parametrize("kind,size,phase", [("X", 1e-6, 0.25), ("V", 1e-5, 0.5)])
+def test_small_step_decays_at_the_spectral_radius(mcr_bi, mcr_bi_floquet, kind, size, phase):
+    """Issue 15 §4: a micrometre step (1e-5 m/s is 1.1 um in the distance d) on the
+    Floquet-stable MCR-bi cycle decays at the spectral radius of its monodromy matrix
+    (0.33) over 10 cycles, its peaks down to ~1e-9 m. The two motions integrated apart gave
+    0.45 (X) and 0.40 (V): their peaks stopped decaying near 2e-8 m."""
+    m, t, X, V, FG, Ee, Ef = mcr_bi
+    rho = mcr_bi_floquet.spectral_radius
+    r = perturbation_response(m, t, Ee, Ef, mcr_bi_floquet.start,
+                              Perturbation(kind, size, phase), cycles=10)
     assert r.failure is None and r.returned
-    assert abs(r.factor_per_cycle - rho) < 0.25 * rho
+    assert r.factor_per_cycle == pytest.approx(rho, rel=0.02)
     assert r.decay_rate > 0
-    assert r.deviation[0] == pytest.approx(1e-5)          # the step itself
-    assert r.deviation[-1] < r.tolerance                  # inside the tolerance at the end
-    assert r.t[-1] == pytest.approx(6 * (t[1] - t[0]) * t.size)
+    peaks = r.cycle_peaks()
+    assert peaks.size == 10
+    assert np.all(np.diff(peaks[1:]) < 0)          # decays in every cycle, down to ~1e-9 m
+    # from the fifth cycle on each peak is rho times the one before: by then the transient
+    # of the second multiplier (-0.126, 0.38 of rho per cycle) is below 2 %
+    np.testing.assert_allclose(peaks[5:] / peaks[4:-1], rho, rtol=0.02)
+    w = 2 * np.pi / r.period
+    assert r.deviation[0] == pytest.approx(size if kind == "X" else size / w)  # the step
+    assert r.deviation[-1] < r.tolerance
+    assert r.t[-1] == pytest.approx(10 * r.period)
+
+
+@pytest.mark.parametrize("size", [1e-6, 1e-7, -1e-7])
+def test_small_step_deviation_is_the_monodromy_matrix_times_the_step(mcr_bi, mcr_bi_floquet,
+                                                                     size):
+    """Linear in the step: after k whole cycles, a step e0 at the orbit's start has become
+    Phi^k e0, Phi the monodromy matrix of ``cycle_floquet`` (forward sensitivities, a
+    separate computation), within 1 % for k = 1..10, down to ~1e-12 m. The motions
+    integrated apart missed by more than 1 % within two cycles, by 1000 times after ten.
+    (1 and 10 um steps differ per unit step by up to 20 %: the model's own second-order
+    part, here up to 0.6 % at 1 um and a tenth of that at 0.1 um.)"""
+    m, t, X, V, FG, Ee, Ef = mcr_bi
+    phi = mcr_bi_floquet.monodromy
+    r = perturbation_response(m, t, Ee, Ef, mcr_bi_floquet.start, Perturbation("X", size),
+                              cycles=10)
+    assert r.failure is None
+    w = 2 * np.pi / r.period
+    e0 = np.array([size, 0.0])
+    for k in range(1, 11):
+        i = int(np.argmin(np.abs(r.t - k * r.period)))
+        assert r.t[i] == pytest.approx(k * r.period)
+        got = np.array([r.X[i] - r.X_ref[i], (r.V[i] - r.V_ref[i]) / w])
+        want = np.linalg.matrix_power(phi, k) @ e0 / [1.0, w]
+        assert np.linalg.norm(got - want) < 0.01 * np.linalg.norm(want), k
+
+
+def test_tiny_step_grows_at_the_spectral_radius_of_an_unstable_cycle(hinge_mono):
+    """The same on a Floquet-unstable cycle (HJ-mono, multiplier 10.4): a 1 nm step grows by
+    the spectral radius in every cycle, the first included, within 1 %. Integrated apart,
+    the motions' noise (~1e-8 m) made the first cycle's peak 3 times too large."""
+    m, t, X, V, FG, Ee, Ef = hinge_mono
+    flo = cycle_floquet(m, t, Ee, Ef, (X[0], V[0]))
+    r = perturbation_response(m, t, Ee, Ef, flo.start, Perturbation("X", 1e-9, 0.25), cycles=4)
+    assert r.failure is None
+    peaks = r.cycle_peaks()
+    np.testing.assert_allclose(peaks[1:] / peaks[:-1], flo.spectral_radius, rtol=0.01)
+    assert r.factor_per_cycle == pytest.approx(flo.spectral_radius, rel=0.02)
+
+
+def test_cvodes_failing_on_the_pair_is_the_perturbed_motions_failure(mcr_bi, monkeypatch):
+    """If CVODES fails on the reference-and-deviation system while the reference alone can be
+    followed, the perturbed motion could not be: the response ends with the sentence the
+    separate runs gave (the knee-bend cases take seconds to reach CV_TOO_MUCH_WORK)."""
+    m, t, X, V, FG, Ee, Ef = mcr_bi
+    real = cvodes.integrator
+
+    def integrator(name, *args, **kwargs):
+        if name != "kneestab_deviation":
+            return real(name, *args, **kwargs)
+
+        def fail(**_):
+            raise RuntimeError('Error in Function::call for "F": .../cvodes_interface.cpp: '
+                               'CVode returned "CV_TOO_MUCH_WORK". Consult CVODES documentation.')
+        return fail
+
+    monkeypatch.setattr(cvodes, "integrator", integrator)
+    r = perturbation_response(m, t, Ee, Ef, (X[0], V[0]), Perturbation("X", 1e-6, 0.25))
+    start = t[0] + 0.25 * r.period
+    assert r.failure == (f"the perturbed motion could not be followed: CVODES failed after "
+                         f"t = {start:.4g} s (CV_TOO_MUCH_WORK; did X leave the knee's range?)")
+    assert not r.returned and r.t.size == 1
 
 
 def test_larger_step_leaves_the_basin_and_says_so(mcr_bi):
@@ -51,8 +133,8 @@ def test_larger_step_leaves_the_basin_and_says_so(mcr_bi):
     assert np.isnan(r.factor_per_cycle) or r.factor_per_cycle > 1
 
 
-def test_unstable_cycle_amplifies_a_small_step():
-    m, t, X, V, FG, Ee, Ef = _coactivated("hinge", "mono")
+def test_unstable_cycle_amplifies_a_small_step(hinge_mono):
+    m, t, X, V, FG, Ee, Ef = hinge_mono
     rho = cycle_floquet(m, t, Ee, Ef, (X[0], V[0])).spectral_radius
     assert rho > 1
     r = perturbation_response(m, t, Ee, Ef, (X[0], V[0]), Perturbation("V", 1e-6, 0.5),
