@@ -15,7 +15,9 @@ from kneestab._validate import (
     increasing,
     known_name,
     positive,
+    vector,
 )
+from kneestab.core.many import ManyResults
 from kneestab.core.parameter_space import plausible_range
 from kneestab.core.plausibility import Plausibility
 from kneestab.core.plausibility import plausibility as knee_plausibility
@@ -39,6 +41,10 @@ INPUT_BOUNDS = {"V": ("m/s", 1e6, "1000 km/s"),
                 "FG": ("N", 1e12, "the weight of 100 million tonnes"),
                 "Ee": ("", 1e6, "a million times full activation"),
                 "Ef": ("", 1e6, "a million times full activation")}
+#: samples per sample-kernel call of evaluate_many (sets x samples): 2^18 x 39 outputs are 80 MB
+MANY_SAMPLES_PER_CALL = 2 ** 18
+#: a prepare call costs about as much as this many samples (for the thread count)
+PREPARE_COST = 10
 #: a parameter more than this factor larger than the largest default of its unit (0.43 m,
 #: 18 kN, 1 m/s, ...), or a positive one with a unit this factor smaller, is no leg's; beyond
 #: it the kernels overflow or underflow (fiso_e = 1e300 N or pmax_e = 1e-200 W: the Hill
@@ -326,6 +332,185 @@ class Model:
         self._check_output(fields, data["X"], nonfinite)
         _check_finite(fields, data, nonfinite)
         return Result(fields, data, prescribed, self)
+
+    def evaluate_many(self, params, X, V, FG, *, outputs=None) -> ManyResults:
+        """``evaluate(X, V, FG)`` (minimal activations, Eq. 1, 10-16) for a table of parameter
+        sets: one ``prepare`` call for all sets and one sample-kernel call for all sets and
+        samples, on every core.
+
+        ``params``: the table, one row per set: a mapping name -> 1-D array (a dict, a pandas
+        DataFrame) or a NumPy structured array; parameters it lacks keep this model's values.
+        A set the model refuses (a value outside its domain or beyond ``PARAMETER_FACTOR``, a
+        violated constraint, X outside its valid range, a kernel failure) is reported in
+        ``errors`` with ``with_params``'s or ``evaluate``'s own message and does not stop the
+        others. ``X``, ``V``, ``FG``: one trajectory (1-D) for every set, or one per set
+        (sets, samples). ``outputs``: the fields to keep (default all 39: 10^4 sets x 200 samples of
+        them are 624 MB). Returns ``ManyResults``: each field a (sets, samples) array.
+        """
+        names, table = self._parameter_table(params)
+        data = self._trajectories(X, V, FG, table.shape[0])
+        meta = self._meta["sample"]
+        keep = list(meta["outputs"]) if outputs is None else list(outputs)
+        for name in keep:
+            known_name(name, meta["outputs"], "output", " of evaluate_many")
+        valid, derived, ranges = self._prepare_many(names, table)
+        lo, hi = ranges[:, 0], ranges[:, 1]
+        X = data["X"]
+        low, high = X.min(axis=-1), X.max(axis=-1)
+        valid &= ((low >= lo) & (high <= hi) if self._meta["range"]["closed"]
+                  else (low > lo) & (high < hi))
+        n, good = X.shape[-1], np.flatnonzero(valid)
+        one = X.ndim == 1   # one trajectory for every set
+        raw = {name: np.full((table.shape[0], n), np.nan) for name in keep}
+        zero = np.zeros(1)
+        given = {"X": X, "V": data["V"], "FG": data["FG"], "Ee_in": zero, "Ef_in": zero,
+                 "prescribed": zero}
+        rows = {name: meta["outputs"].index(name) for name in keep}
+        suspect = np.zeros(table.shape[0], dtype=bool)
+        per_call = max(1, MANY_SAMPLES_PER_CALL // n)
+        buffer = np.empty(meta["n_out"] * n * min(per_call, good.size))
+        for start in range(0, good.size, per_call):
+            sets = good[start:start + per_call]
+            fields = [given[name] if one or given[name].size == 1 else given[name][sets]
+                      for name in meta["inputs"]]
+            out, nonfinite = self._kernels.run_sets(
+                meta["function"], fields, n, sets.size, [table[sets], derived[sets]],
+                meta["n_out"], threads_for(n * sets.size), out=buffer)
+            out = out.reshape(meta["n_out"], sets.size, n)
+            for name, j in rows.items():
+                raw[name][sets] = out[j]
+            suspect[sets] = self._suspect_sets(out, hi[sets], nonfinite)
+        errors = [None] * table.shape[0]
+        for s in np.flatnonzero(~valid | suspect):   # the single-set checks give the message
+            try:
+                model = self.with_params(**dict(zip(names, table[s][self._columns(names)])))
+                model.evaluate(*(data[k] if one else data[k][s] for k in ("X", "V", "FG")))
+            except (ParameterError, RangeError, KernelError, InputError) as exc:
+                errors[s] = f"{type(exc).__name__}: {exc}"
+                valid[s] = False
+                for values in raw.values():
+                    values[s] = np.nan
+            else:
+                if not valid[s]:
+                    raise KernelError(f"evaluate_many refused set {s}, which with_params and "
+                                      "evaluate accept; please report this")
+        params_out = {name: table[:, i] for i, name in enumerate(self._values)}
+        return ManyResults(self, params_out, raw, valid, errors, data)
+
+    def _trajectories(self, X, V, FG, n_sets: int) -> dict[str, np.ndarray]:
+        """X, V, FG checked as ``evaluate`` checks them: all 1-D (one trajectory for every
+        set) or all (sets, samples)."""
+        given = {"X": X, "V": V, "FG": FG}
+        dims = {np.ndim(a) for a in given.values()}
+        if dims == {1}:
+            data = arrays_1d(given)
+        elif dims == {2}:
+            shape = np.shape(X)
+            data = {}
+            for name, a in given.items():
+                if np.shape(a) != shape:
+                    raise InputError(f"evaluate_many: {name} has shape {np.shape(a)}, X {shape}")
+                data[name] = vector(name, np.ravel(a)).reshape(shape)
+            if shape[0] != n_sets:
+                raise InputError(f"evaluate_many: {shape[0]} trajectories (rows of X) for "
+                                 f"{n_sets} parameter sets")
+        else:
+            raise InputError("evaluate_many: X, V and FG must all be 1-D (one trajectory for "
+                             "every set) or all 2-D (sets, samples)")
+        for name, (unit, bound, meaning) in INPUT_BOUNDS.items():
+            if name in data:
+                bounded(name, data[name].ravel(), bound, unit,
+                        f"{meaning}, which no knee bend comes near; check the units")
+        return data
+
+    def _suspect_sets(self, out: np.ndarray, hi: np.ndarray, nonfinite: int) -> np.ndarray:
+        """Sets (of out: outputs x sets x samples) that evaluate's checks might refuse: the
+        Newton residual beyond its smallest bound, a NaN where no unsolvable sample explains
+        it, an inf. They are re-run by evaluate, whose own checks decide."""
+        outputs = self._meta["sample"]["outputs"]
+        resid = out[outputs.index("newton_residual")]
+        odd = ~(np.abs(resid) <= NEWTON_TOLERANCE * hi[:, None]).all(axis=1)
+        if nonfinite:
+            unsolvable = out[outputs.index("solvable")] == 0
+            undefined = self._meta["sample"]["undefined_where_unsolvable"]
+            for name, values in zip(outputs, out):
+                bad = ~np.isfinite(values)
+                if name in undefined:
+                    bad &= ~(np.isnan(values) & unsolvable)
+                odd |= bad.any(axis=1)
+        return odd
+
+    def _columns(self, names: list[str]) -> list[int]:
+        order = list(self._values)
+        return [order.index(n) for n in names]
+
+    def _parameter_table(self, params) -> tuple[list[str], np.ndarray]:
+        """(names given, the (sets, parameters) matrix in the kernels' order); a table that is
+        not one (wrong type, ragged, not numbers, unknown names) is an InputError or a
+        ParameterError for the whole call."""
+        if getattr(getattr(params, "dtype", None), "names", None):
+            columns = {name: params[name] for name in params.dtype.names}
+        elif hasattr(params, "items"):
+            columns = dict(params.items())
+        else:
+            raise InputError("evaluate_many: params must be a table, a mapping name -> values "
+                             f"(a dict, a pandas DataFrame) or a structured array; got "
+                             f"{type(params).__name__}")
+        if not columns:
+            raise InputError("evaluate_many: params has no columns (give at least one "
+                             "parameter, e.g. {'fiso_e': [...]})")
+        sizes = set()
+        for name, values in list(columns.items()):
+            known_name(name, self._info, "parameter", f" for knee={self.knee}, "
+                       f"flexor={self.flexor}")
+            try:
+                a = np.asarray(values, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"evaluate_many: parameter {name} must be numbers ({exc})") \
+                    from None
+            if a.ndim != 1 or a.size == 0:
+                raise InputError(f"evaluate_many: parameter {name} must be a non-empty 1-D "
+                                 f"column, got shape {a.shape}")
+            columns[name] = a
+            sizes.add(a.size)
+        if len(sizes) > 1:
+            raise InputError(f"evaluate_many: the columns of params differ in length "
+                             f"({', '.join(f'{n}: {v.size}' for n, v in columns.items())})")
+        names = list(columns)
+        table = np.tile(self._vector, (sizes.pop(), 1))
+        table[:, self._columns(names)] = np.column_stack([columns[n] for n in names])
+        return names, table
+
+    def _prepare_many(self, names: list[str], table: np.ndarray):
+        """The prepare kernel on every row of ``table``: (valid, derived, ranges), valid False
+        where a single-set ``with_params`` would refuse (its message comes from there)."""
+        prep = self._meta["prepare"]
+        cols = table[:, self._columns(names)]
+        with np.errstate(invalid="ignore"):
+            valid = np.isfinite(cols).all(axis=1)
+            for i, name in enumerate(names):
+                info = self._info[name]
+                x = cols[:, i]
+                if info.domain == "positive":
+                    valid &= x > 0
+                elif info.domain == "nonnegative":
+                    valid &= x >= 0
+                scale = _SCALES[self.variant][info.unit] or 1.0
+                valid &= np.abs(x) <= PARAMETER_FACTOR * scale
+                if info.domain == "positive" and info.unit != "1":
+                    valid &= x >= scale / PARAMETER_FACTOR
+        out, _ = self._kernels.run(prep["function"], np.ascontiguousarray(table.T),
+                                   table.shape[0], [], prep["n_out"],
+                                   threads_for(table.shape[0] * PREPARE_COST))
+        n_derived, n_range = len(prep["derived"]), len(prep["range"])
+        with np.errstate(invalid="ignore"):
+            for row, check in zip(out[n_derived + n_range:], prep["constraints"]):
+                valid &= row > 0 if check["strict"] else row >= 0
+            derived = np.ascontiguousarray(out[:n_derived].T)
+            valid &= np.isfinite(derived).all(axis=1)
+            ranges = out[n_derived:n_derived + 2].T
+            valid &= ranges[:, 0] < ranges[:, 1]
+        return valid, derived, ranges
 
     def _check_range(self, X: np.ndarray) -> None:
         lo, hi = self._range

@@ -81,14 +81,8 @@ class Result(Reported):
         the boundary a2 = 0 (the paper's case-1 minimum); the verdict does not.
         """
         if "verdict_code" not in self._fields:
-            m = self.model.params["m"]
-            with np.errstate(invalid="ignore"):  # NaN where unsolvable: unstable
-                tol = MARGINAL_TOLERANCE * (np.abs(self.Ee * self.S)
-                                            + np.abs(self.Ef * self.B)) / m
-                a1, a2 = self.a1, self.a2
-                code = np.where((a1 < 0) & (a2 < -tol), 2,
-                                np.where((a1 <= 0) & (np.abs(a2) <= tol), 1, 0))
-            self._fields["verdict_code"] = code.astype(np.int8)
+            self._fields["verdict_code"] = verdict_codes(self.a1, self.a2, self.Ee, self.S,
+                                                         self.Ef, self.B, self.model.params["m"])
         return self._fields["verdict_code"]
 
     @property
@@ -187,6 +181,15 @@ class Result(Reported):
         s = self.summary()
         return (f"<Result {s['samples']} samples of {self.model!r}: "
                 f"stable {s['fraction_stable']:.0%}, feasible {s['fraction_feasible']:.0%}>")
+
+
+def verdict_codes(a1, a2, Ee, S, Ef, B, m) -> np.ndarray:
+    """2 stable, 1 marginal, 0 unstable (``Result.verdict_code``), elementwise (int8)."""
+    with np.errstate(invalid="ignore"):  # NaN where unsolvable: unstable
+        tol = MARGINAL_TOLERANCE * (np.abs(Ee * S) + np.abs(Ef * B)) / m
+        code = np.where((a1 < 0) & (a2 < -tol), 2,
+                        np.where((a1 <= 0) & (np.abs(a2) <= tol), 1, 0))
+    return code.astype(np.int8)
 
 
 def finite_range(a) -> tuple[float, float]:

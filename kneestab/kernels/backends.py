@@ -110,8 +110,8 @@ class CompiledBackend:
         return out, nan_count.value
 
     def run_sets(self, function: str, fields: list[np.ndarray], per_set: int, n_sets: int,
-                 fixed: list[np.ndarray], n_out: int,
-                 threads: int) -> tuple[np.ndarray, int]:
+                 fixed: list[np.ndarray], n_out: int, threads: int,
+                 out: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Evaluate ``function`` (which has a vector form) on ``n_sets`` sets of ``per_set``
         samples, set s with its own constant inputs.
 
@@ -120,6 +120,8 @@ class CompiledBackend:
         constant input a 1-D array (the same for every set) or a C-contiguous (n_sets, k)
         array whose row s is set s's. Returns the outputs (n_out, n_sets * per_set), set s in
         columns [s * per_set, (s + 1) * per_set), and the number of non-finite outputs.
+        ``out``: a C-contiguous float64 buffer of at least that size to write into (a new
+        array's pages cost ~0.1 ms per MB to fault in).
         """
         n = per_set * n_sets
         fields = [np.ascontiguousarray(x, dtype=np.float64).ravel() for x in fields]
@@ -129,7 +131,13 @@ class CompiledBackend:
         periods = _longs(x.size for x in fields)
         fixed = [np.ascontiguousarray(x, dtype=np.float64) for x in fixed]
         steps = _longs(x.shape[1] if x.ndim == 2 else 0 for x in fixed)
-        out = np.empty((n_out, n), dtype=np.float64)
+        if out is None:
+            out = np.empty((n_out, n), dtype=np.float64)
+        else:
+            if out.dtype != np.float64 or not out.flags.c_contiguous or out.size < n_out * n:
+                raise KernelError("run_sets: out must be a C-contiguous float64 buffer of "
+                                  f"at least {n_out * n} values")
+            out = out.ravel()[:n_out * n].reshape(n_out, n)
         nan_count = ctypes.c_longlong(0)
         block = self._function(function)[2]
         status = self._blocks(block, _pointers(fields), periods, len(fields), _pointers(fixed),
@@ -158,7 +166,7 @@ class InterpreterBackend:
             return self._mapped[name, n]
 
     def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],
-            n_out: int, threads: int) -> tuple[np.ndarray, int]:
+            n_out: int, threads: int, vector: bool = True) -> tuple[np.ndarray, int]:
         """Same contract as ``CompiledBackend.run``."""
         sample = np.vstack([np.broadcast_to(np.asarray(x, dtype=np.float64), (n,)) for x in fields])
         out = np.empty((n_out, n))
@@ -171,6 +179,19 @@ class InterpreterBackend:
                 block = np.hstack([block, np.repeat(block[:, -1:], chunk - width, axis=1)])
             out[:, start:start + width] = mapped(block, *fixed).full()[:, :width]
         return out, int((~np.isfinite(out)).sum())
+
+    def run_sets(self, function: str, fields: list[np.ndarray], per_set: int, n_sets: int,
+                 fixed: list[np.ndarray], n_out: int, threads: int,
+                 out: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Same contract as ``CompiledBackend.run_sets``: one ``run`` per set."""
+        result, bad = np.empty((n_out, per_set * n_sets)), 0
+        for s in range(n_sets):
+            part = slice(s * per_set, (s + 1) * per_set)
+            own = [x if np.size(x) in (1, per_set) else np.ravel(x)[part] for x in fields]
+            constants = [x[s] if np.ndim(x) == 2 else x for x in fixed]
+            result[:, part], count = self.run(function, own, per_set, constants, n_out, threads)
+            bad += count
+        return result, bad
 
 
 class Kernels:
