@@ -7,10 +7,10 @@ many other parameters (flexor attachments, optimum angles) are assumed, not meas
 module evaluates one model for many parameter sets along one trajectory with the minimal
 stabilising activations and records, per set, how much of the cycle is stable and feasible.
 
-Parameters are kernel inputs, so a sweep needs no re-derivation: each set costs one
-``Model.with_params`` (the ``prepare`` kernel) and one ``Model.evaluate``, about 0.3 ms
-(hinge) to 0.4 ms (MCR) for a 200-sample cycle, i.e. 10^4 parameter sets in 3-4 s on one
-core (``bench/bench.py`` measures it).
+Parameters are kernel inputs, so a sweep needs no re-derivation: all sets go through one
+``Model.evaluate_many`` (the ``prepare`` kernel over the sets, the vector sample kernel over
+every set and sample on every core), 10^4 parameter sets of a 200-sample cycle in well
+under a second (``bench/bench.py`` measures it).
 
 Functions
 ---------
@@ -42,6 +42,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -50,7 +51,7 @@ from kneestab._files import jsonable
 from kneestab._progress import ProgressFn, report
 from kneestab._protocol import Reported
 from kneestab.core import runs
-from kneestab.errors import InputError, ParameterError, RangeError
+from kneestab.errors import InputError, ParameterError
 
 __all__ = ["SweepResult", "sweep", "force_length_sweep", "plateau_sweep", "limb_widths",
            "uncertain_parameter_sweeps", "METRICS",
@@ -65,17 +66,10 @@ METRICS = {
     "max_real_eigenvalue": "max over the samples of Re(eig[:, 0]) (1/s), NaN-safe",
 }
 
-#: errors that make one parameter set impossible (recorded, the sweep goes on). RangeError:
-#: the trajectory leaves the geometry's valid X range, which depends on the parameters.
-_SET_ERRORS = (ParameterError, RangeError)
-
 #: default factors on the force-length limb widths and on the plateau width
 LIMB_FACTORS = np.linspace(0.5, 2.0, 7)
 PLATEAU_FACTORS = np.linspace(0.25, 3.0, 12)
 LIMB_FACTORS.flags.writeable = PLATEAU_FACTORS.flags.writeable = False
-
-#: at most this many calls of ``progress``
-_PROGRESS_CALLS = 100
 
 
 
@@ -263,33 +257,29 @@ def _check_names(model, names: Iterable[str]) -> None:
 
 def _evaluate_sets(model, sets: Sequence[Mapping[str, float]], X, V, FG,
                    progress: ProgressFn | None):
-    """Evaluate ``model.with_params(**s)`` for every s: (metrics dict of lists, errors)."""
-    total = len(sets)
-    step = max(1, math.ceil(total / _PROGRESS_CALLS))
-    out = {name: np.empty(total, dtype=bool if name == "whole_cycle_stable_and_feasible"
-                          else float) for name in METRICS}
-    errors: list = [None] * total
-    for i, changes in enumerate(sets):
-        try:
-            res = model.with_params(**changes).evaluate(X, V, FG)
-        except _SET_ERRORS as exc:
-            errors[i] = f"{type(exc).__name__}: {exc}"
-            for name in METRICS:
-                out[name][i] = False if name == "whole_cycle_stable_and_feasible" else np.nan
-        else:
-            stable, feasible = res.stable, res.feasible
-            both = stable & feasible
-            out["fraction_stable"][i] = stable.mean()
-            out["fraction_feasible"][i] = feasible.mean()
-            out["fraction_stable_and_feasible"][i] = both.mean()
-            out["whole_cycle_stable_and_feasible"][i] = both.all()
-            re = res.max_real_eig
-            finite = re[np.isfinite(re)]
-            out["max_real_eigenvalue"][i] = finite.max() if finite.size else np.nan
-        done = i + 1
-        if progress is not None and (done % step == 0 or done == total):
-            report(progress, done, total, "parameter sets evaluated")
-    return out, errors
+    """Every ``model.with_params(**s).evaluate(X, V, FG)`` in one ``Model.evaluate_many``:
+    (metrics dict of arrays, errors)."""
+    current = model.params
+    names = list(dict.fromkeys(k for s in sets for k in s))
+    table = {n: np.fromiter((s.get(n, current[n]) for s in sets), float, len(sets))
+             for n in names} if names else {"m": np.full(len(sets), current["m"])}
+    many = model.evaluate_many(table, X, V, FG, outputs=["stable", "feasible", "eig1_re"])
+    stable, feasible = many.stable, many.feasible
+    both = stable & feasible
+    re = many.eig1_re
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # all-NaN rows: NaN, as wanted
+        largest = np.nanmax(re, axis=1)
+    out = {"fraction_stable": stable.mean(axis=1),
+           "fraction_feasible": feasible.mean(axis=1),
+           "fraction_stable_and_feasible": both.mean(axis=1),
+           "whole_cycle_stable_and_feasible": both.all(axis=1) & many.valid,
+           "max_real_eigenvalue": largest}
+    for name in METRICS:
+        if out[name].dtype != bool:
+            out[name] = np.where(many.valid, out[name], np.nan)
+    report(progress, len(sets), len(sets), "parameter sets evaluated")
+    return out, many.errors
 
 
 def _run(model, names, axes, shape, values, sets, X, V, FG, progress, units=None, labels=None,
@@ -319,7 +309,7 @@ def sweep(model, changes: Mapping[str, Sequence[float]] | Sequence[Mapping[str, 
     X, V, FG : array-like
         The trajectory (see ``Model.evaluate``).
     progress : callable(done, total, message), optional
-        ``progress(done, total, message)``, called at most about 100 times
+        ``progress(done, total, message)``, called once all sets are evaluated
         (``kneestab._progress.print_progress`` prints a line on stderr).
 
     Returns
@@ -331,15 +321,15 @@ def sweep(model, changes: Mapping[str, Sequence[float]] | Sequence[Mapping[str, 
     ParameterError
         For an unknown parameter name (before anything is evaluated). A parameter set that is
         impossible (``ParameterError`` from ``with_params``, e.g. a force-length corner
-        crossing the plateau, or ``RangeError``: X outside the set's geometric range) is
-        recorded in ``result.error``, not raised.
-    InputError, KernelError
-        Malformed trajectory arrays; a kernel failure (a bug: please report it).
+        crossing the plateau, ``RangeError``: X outside the set's geometric range, or a
+        ``KernelError`` of that set) is recorded in ``result.error``, not raised.
+    InputError
+        Malformed trajectory arrays.
 
     Notes
     -----
-    Cost per set: one ``with_params`` (~0.1-0.2 ms) and one ``evaluate`` (~0.1 ms fixed plus
-    ~0.4 us/sample hinge, ~1.2 us/sample MCR).
+    All sets go through one ``Model.evaluate_many``: about 0.1 us per set and sample (hinge,
+    two cores), plus a ``with_params`` for each impossible set (its message).
     """
     if isinstance(changes, Mapping):
         names = list(changes)
