@@ -71,13 +71,16 @@ res = m.evaluate(X, V, FG, t=t)
 Ef = np.full_like(X, 0.05)
 Ee = (FG + res.Gf * res.fmf * Ef) / (res.Ge * res.fme)
 s = simulate(m, t, Ee, Ef, (X[0], V[0]), 0.5, samples=5)
-print(m.backend, repr(list(s.X)))
+ulp = simulate(m, t, np.nextafter(Ee, np.inf), Ef, (X[0], V[0]), 0.5, samples=5)
+print(m.backend, repr([list(s.X), list(ulp.X)]))
 """
 
 
 @pytest.mark.slow
 def test_interpreter_simulates_the_same_motion(tmp_path):
-    """With the interpreter forced, the simulation runs on the .casadi form: same states."""
+    """With the interpreter forced, the simulation runs on the .casadi form: the same states
+    within the integration's own noise floor, measured as what moving every activation by one
+    ulp changes (~2e-9 m at CVODES's 1e-10 tolerances: the step sizes follow the last bits)."""
     runs = {}
     for choice in ("compiled", "interpreter"):
         env = {**os.environ, "KNEESTAB_BACKEND": choice}
@@ -86,4 +89,7 @@ def test_interpreter_simulates_the_same_motion(tmp_path):
         assert out.returncode == 0, out.stderr[-2000:]
         name, values = out.stdout.strip().split(" ", 1)
         runs[name] = np.array(eval(values))
-    np.testing.assert_allclose(runs["compiled"], runs["interpreter"], rtol=0, atol=1e-9)
+    compiled, ulp = runs["compiled"]
+    interpreted, _ = runs["interpreter"]
+    floor = max(np.abs(np.subtract(compiled, ulp)).max(), 1e-10)
+    np.testing.assert_allclose(compiled, interpreted, rtol=0, atol=4 * floor)
