@@ -10,11 +10,16 @@ activations), N = 10³, 10⁵, 10⁶ samples:
   (d) ``sympy.lambdify`` of the very same SymPy programs (NumPy, cse=True, same Newton)
   (e) the hand-written NumPy version (tests/reference/handwritten_numpy.py)
   (f) the hand-written plain scalar C loop (bench/plain_c.c, one core)
+  (g) the same hand-written kernel in numba (bench/numba_kernel.py, one core), the contender
+      an expert would write instead (skipped, with a note, if numba is not installed)
 
-The MCR/hinge time ratio at 10⁶ is checked against the issue's target (MCR within 3x).
+plus diagnostics: the kernel call alone, and the scalar CasADi kernel (the batch loop over the
+per-sample function that the vector kernels replaced). The targets at 10⁶ are issue 15's.
 A parameter sweep (``kneestab.studies.sweeps.force_length_sweep``, a 100 x 100 grid of the limb
 widths of both muscles = 10⁴ parameter sets x 200 samples) is timed for hinge-mono and
-mcr-bi: each set is one ``Model.with_params`` + one ``Model.evaluate``.
+mcr-bi, with ``Model.evaluate_many`` on the same table beside it, and the old route (one
+``with_params`` + one ``evaluate`` per set) for comparison. Then the full ``kneestab compare``
+and ``kneestab demo``, each once, in a subprocess.
 
 Each time is the best of several repeats; contenders are interleaved (order rotated every
 repeat) so that noise from other work on the machine hits all of them alike. Then: peak
@@ -58,14 +63,17 @@ MIN_SECONDS = 0.05  # each timing repeats the call until it takes at least this 
 PY = sys.executable
 
 TARGETS = {  # issue targets at 10⁶ samples; "sweep": seconds for 10⁴ sets x 200 samples
-    "lambdify": 4.0, "numpy": 2.0, "plain_c": 1.5, "memory": 3.0, "warm": 0.5, "mcr": 3.0,
-    "sweep": 10.0}
+    "lambdify": 4.0, "numpy": 4.0, "plain_c": 0.5, "plain_c_moonshot": 0.3, "numba": 1.0,
+    "memory": 3.0, "warm": 0.5, "mcr": 2.0, "sweep": 0.5, "compare": 90.0, "demo": 120.0}
 #: the MCR variants timed beside the hinge (contender name -> (knee, flexor))
 MCR_VARIANTS = {"mcr_mono": ("mcr", "mono"), "mcr_bi": ("mcr", "bi")}
 SWEEP_GRID = 100          # 100 x 100 force-length grid = 10⁴ parameter sets
 SWEEP_SAMPLES = 200
 SWEEP_VARIANTS = (("hinge", "mono"), ("mcr", "bi"))
 SWEEP_REPEATS = 2
+OLD_ROUTE_SETS = 1000
+#: the outputs a sweep keeps (kneestab.studies.sweeps._evaluate_sets)
+SWEEP_OUTPUTS = ["stable", "feasible", "eig1_re"]
 
 
 def log(msg: str) -> None:
@@ -140,7 +148,17 @@ class InterpreterWorker:
         self.proc.wait(timeout=60)
 
 
-def make_contenders(model, worker, pc):
+def numba_contender():
+    """The numba kernel (compiled on construction), or None with a note if numba is absent."""
+    try:
+        import numba_kernel
+        return numba_kernel.NumbaKernel()
+    except ImportError as exc:
+        log(f"numba contender skipped: {exc} (make bench installs the [bench] extra)")
+        return None
+
+
+def make_contenders(model, worker, pc, nb=None):
     """name -> (label, timer); timer(n, inner) returns seconds per call."""
     params = dict(model.params)
     prep = hn.prepare(params)
@@ -192,17 +210,25 @@ def make_contenders(model, worker, pc):
         "plain_c": ("(f) plain C loop, one core", timed(lambda X, V, FG, _: pc.evaluate(
             X, V, FG, prepared=prep))),
     }
-    for name, threads, label in (("kernel", None, "default threads"), ("kernel1", 1, "1 thread")):
-        kernel = kernel_only(model, threads)
+    if nb is not None:
+        contenders["numba"] = ("(g) numba, the same hand-written kernel, one core",
+                               timed(lambda X, V, FG, _: nb.evaluate(X, V, FG, prepared=prep)))
+    for name, threads, vector, label in (
+            ("kernel", None, True, "compiled vector kernel alone, default threads"),
+            ("kernel1", 1, True, "compiled vector kernel alone, 1 thread"),
+            ("scalar1", 1, False, "scalar CasADi kernel in the C batch loop (what the vector "
+             "kernel replaced), 1 thread")):
+        kernel = kernel_only(model, threads, vector)
         if kernel is not None:
-            contenders[name] = (f"(diag.) compiled kernel alone, {label} (no API checks, "
-                                "no Result)", timed(kernel))
+            contenders[name] = (f"(diag.) {label} (no API checks, no Result)", timed(kernel))
     # every contender computes the same numbers (the tests check this in detail)
     X, V, FG, zeros = inputs(1000)
     ref = model.evaluate(X, V, FG)
     outs = {"lambdify": dict(zip(lam_sample.program.output_names, lam(X, V, FG, zeros))),
             "numpy": hn.evaluate(X, V, FG, prepared=prep),
             "plain_c": pc.evaluate(X, V, FG, prepared=prep)}
+    if nb is not None:
+        outs["numba"] = nb.evaluate(X, V, FG, prepared=prep)
     for who, out in outs.items():
         for field in ("Ge", "S", "B", "Ee", "Ef", "a2"):
             if not np.allclose(out[field], getattr(ref, field), rtol=1e-8, atol=1e-6,
@@ -211,10 +237,10 @@ def make_contenders(model, worker, pc):
     return contenders
 
 
-def kernel_only(model, threads):
+def kernel_only(model, threads, vector=True):
     """The backend call of ``Model.evaluate`` without its input/output checks and Result
-    (diagnostic; uses private attributes, skipped if they change). ``threads`` None: as
-    ``Model.evaluate`` chooses."""
+    (diagnostic; skipped if the backend's interface changes). ``threads`` None: as
+    ``Model.evaluate`` chooses; ``vector`` False: the scalar per-sample kernel."""
     try:
         meta = model.metadata["sample"]
         fixed = [model.parameter_vector, model.derived_values]
@@ -225,7 +251,7 @@ def kernel_only(model, threads):
             with Threads(threads):
                 n_threads = ks_backend.threads_for(X.size)
             return run(meta["function"], [X, V, FG, zero, zero, zero], X.size, fixed,
-                       meta["n_out"], n_threads)
+                       meta["n_out"], n_threads, vector=vector)
         call(*[np.full(3, 0.7), np.zeros(3), np.full(3, 700.0), np.zeros(3)])
         return call
     except Exception as exc:  # noqa: BLE001 - a diagnostic only
@@ -259,7 +285,9 @@ def run_speed(contenders) -> dict:
 def run_sweeps() -> dict:
     """10⁴ parameter sets x 200 samples per variant: a SWEEP_GRID x SWEEP_GRID grid of the
     ascending/descending limb widths of both muscles (factors 0.5..1.8, every set possible).
-    Best of SWEEP_REPEATS; plus the time of ``with_params`` alone on the same sets."""
+    Best of SWEEP_REPEATS of: the sweep, ``Model.evaluate_many`` on its table with every
+    output and with the three the sweep keeps; and the old route, one ``with_params`` + one
+    ``evaluate`` per set, on the first OLD_ROUTE_SETS sets (scaled to all)."""
     from kneestab.studies import sweeps
     _, X, V, FG = kneestab.knee_bend(samples=SWEEP_SAMPLES)
     factors = np.linspace(0.5, 1.8, SWEEP_GRID)
@@ -267,27 +295,55 @@ def run_sweeps() -> dict:
     for knee, flexor in SWEEP_VARIANTS:
         model = kneestab.Model(knee=knee, flexor=flexor)
         sweeps.force_length_sweep(model, X, V, FG, factors[:10], muscle="both")  # warm-up
-        best, res = math.inf, None
+        res = sweeps.force_length_sweep(model, X, V, FG, factors, muscle="both")
+        names = list(res.params[0])
+        table = {n: np.array([s[n] for s in res.params]) for n in names}
+        calls = {   # default arguments bind this variant's model and table
+            "sweep": lambda m=model: sweeps.force_length_sweep(m, X, V, FG, factors,
+                                                               muscle="both"),
+            "many_all": lambda m=model, t=table: m.evaluate_many(t, X, V, FG),
+            "many_sweep": lambda m=model, t=table: m.evaluate_many(t, X, V, FG, outputs=SWEEP_OUTPUTS),
+        }
+        best = dict.fromkeys(calls, math.inf)
         for _ in range(SWEEP_REPEATS):
-            gc.collect()
-            t0 = time.perf_counter()
-            res = sweeps.force_length_sweep(model, X, V, FG, factors, muscle="both")
-            best = min(best, time.perf_counter() - t0)
-        sets = res.params[:2000]
+            for name, call in calls.items():
+                gc.collect()
+                t0 = time.perf_counter()
+                call()
+                best[name] = min(best[name], time.perf_counter() - t0)
         gc.collect()
         t0 = time.perf_counter()
-        for changes in sets:
-            model.with_params(**changes)
-        with_params = (time.perf_counter() - t0) / len(sets)
+        for changes in res.params[:OLD_ROUTE_SETS]:
+            model.with_params(**changes).evaluate(X, V, FG)
+        old = (time.perf_counter() - t0) / OLD_ROUTE_SETS * res.size
         frac = res.fraction_stable_and_feasible
         out[f"{knee}_{flexor}"] = {
             "knee": knee, "flexor": flexor, "sets": res.size, "samples": res.samples,
-            "seconds": best, "with_params": with_params,
+            **best, "old_route": old,
             "impossible": int((~res.ok).sum()),
             "whole_cycle": int(res.whole_cycle_stable_and_feasible.sum()),
             "fraction_range": (float(np.nanmin(frac)), float(np.nanmax(frac)))}
-        log(f"sweep {knee}-{flexor}: {res.size} sets x {res.samples} samples in {best:.2f} s "
-            f"({res.size / best:,.0f} sets/s; with_params {with_params * 1e6:.0f} us/set)")
+        log(f"sweep {knee}-{flexor}: {res.size} sets x {res.samples} samples: sweep "
+            f"{best['sweep']:.2f} s, evaluate_many {best['many_all']:.2f} s (all outputs), "
+            f"{best['many_sweep']:.2f} s (3); old route {old:.2f} s")
+    return out
+
+
+# --- compare and demo ------------------------------------------------------------------------
+
+def run_compare_and_demo() -> dict:
+    """Wall time of the full ``kneestab compare`` and of ``kneestab demo`` (each once, in a
+    subprocess, into a temporary folder)."""
+    out = {}
+    for name, args in (("compare", ["compare"]), ("demo", ["demo"])):
+        with tempfile.TemporaryDirectory(prefix=f"kneestab-{name}-") as tmp:
+            t0 = time.perf_counter()
+            done = subprocess.run([PY, "-m", "kneestab", *args, "--out", str(Path(tmp, name))],
+                                  capture_output=True, text=True, env=child_env(), timeout=3600)
+            out[name] = time.perf_counter() - t0
+        if done.returncode != 0:
+            raise RuntimeError(f"kneestab {name} failed:\n" + done.stderr[-3000:])
+        log(f"kneestab {name}: {out[name]:.0f} s")
     return out
 
 
@@ -551,7 +607,7 @@ def _met(ok: bool) -> str:
 
 
 def report(contenders, best, memory, derive, cold, warm, sweep, simulation, build, trial_io,
-           elapsed) -> str:
+           runs, elapsed) -> str:
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     threads = {n: ks_backend.threads_for(n) for n in SIZES}
     lines = [
@@ -568,11 +624,13 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         f"monoarticular flexor, minimal activations, all {memory['n_out']} kernel outputs; "
         "rows (a') the same "
         "call for the moving-centre knee (`knee=\"mcr\"`). Parameter-only work "
-        "(Model construction, `prepare`) is excluded for every contender.",
+        "(Model construction, `prepare`) is excluded for every contender. The compiled kernels "
+        f"run in vectors of {ks_backend.backend_for('hinge_mono').vector_width} samples "
+        "(generated/<variant>_vector.c, glibc's libmvec for the elementary functions).",
         "- Default threads used by (a): " + ", ".join(f"N = {_sci(n)}: {threads[n]}"
                                                       for n in SIZES)
         + f" (one thread per {ks_backend.SAMPLES_PER_THREAD} samples, at most the core count). "
-        "The interpreter maps over all cores ('thread' map); (d)-(f) use one core.",
+        "The interpreter maps over all cores ('thread' map); (d)-(g) use one core.",
         "", "## Throughput", "",
         "| contender | " + " | ".join(f"N = {_sci(n)}: ns/sample | samples/s" for n in SIZES)
         + " |",
@@ -589,38 +647,43 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         return best[a][n] / best[b][n]
 
     big = 10**6
-    r_lam, r_np = ratio("lambdify", "compiled", big), ratio("numpy", "compiled", big)
-    r_c = ratio("compiled1", "plain_c", big)
+
+    def row(a, b, text, target="", met=None, note=""):
+        cells = " | ".join(f"{ratio(a, b, n):.2f}x" for n in SIZES)
+        verdict = "" if met is None else _met(met(ratio(a, b, big)))
+        return f"| {text} | {cells} | {target} | {verdict}{note} |"
+
+    moonshot = ratio("compiled1", "plain_c", big) <= TARGETS["plain_c_moonshot"]
     lines += [
         "", "## Ratios (same run)", "",
         "| ratio | " + " | ".join(f"N = {_sci(n)}" for n in SIZES) + " | target at 10^6 | |",
         "|---|" + "---:|" * len(SIZES) + "---|---|",
-        "| lambdify time / compiled (default threads) time | "
-        + " | ".join(f"{ratio('lambdify', 'compiled', n):.2f}x" for n in SIZES)
-        + f" | >= {TARGETS['lambdify']:g}x faster | {_met(r_lam >= TARGETS['lambdify'])} |",
-        "| hand-written NumPy time / compiled (default threads) time | "
-        + " | ".join(f"{ratio('numpy', 'compiled', n):.2f}x" for n in SIZES)
-        + f" | >= {TARGETS['numpy']:g}x faster | {_met(r_np >= TARGETS['numpy'])} |",
-        "| compiled 1 thread time / plain C loop time (per core) | "
-        + " | ".join(f"{ratio('compiled1', 'plain_c', n):.2f}x" for n in SIZES)
-        + f" | <= {TARGETS['plain_c']:g}x slower | {_met(r_c <= TARGETS['plain_c'])} |",
-        "| compiled 1 thread time / compiled default threads time | "
-        + " | ".join(f"{ratio('compiled1', 'compiled', n):.2f}x" for n in SIZES)
-        + " | (thread speed-up) | |",
+        row("compiled1", "plain_c", "compiled 1 thread time / plain C loop time (per core)",
+            f"<= {TARGETS['plain_c']:g}x (moonshot {TARGETS['plain_c_moonshot']:g}x)",
+            lambda r: r <= TARGETS["plain_c"], " (the moonshot too)" if moonshot else ""),
+        row("numpy", "compiled", "hand-written NumPy time / compiled (default threads) time",
+            f">= {TARGETS['numpy']:g}x faster", lambda r: r >= TARGETS["numpy"]),
+        row("lambdify", "compiled", "lambdify time / compiled (default threads) time",
+            f">= {TARGETS['lambdify']:g}x faster", lambda r: r >= TARGETS["lambdify"]),
     ]
+    if "numba" in best:
+        lines.append(row("compiled1", "numba", "compiled 1 thread time / numba time (per core)",
+                         f"< {TARGETS['numba']:g}x (beat numba)",
+                         lambda r: r < TARGETS["numba"]))
+    lines.append(row("compiled1", "compiled",
+                     "compiled 1 thread time / compiled default threads time",
+                     "(thread speed-up)"))
     for name, (knee, flexor) in MCR_VARIANTS.items():
         if name in best:
-            r_mcr = ratio(name, "compiled", big)
-            lines.append(
-                f"| knee={knee}, flexor={flexor} time / hinge-mono time (both default "
-                "threads) | " + " | ".join(f"{ratio(name, 'compiled', n):.2f}x" for n in SIZES)
-                + f" | <= {TARGETS['mcr']:g}x slower | {_met(r_mcr <= TARGETS['mcr'])} |")
-    for a, b, text in (("lambdify", "kernel", "lambdify / kernel alone (default threads)"),
+            lines.append(row(name, "compiled", f"knee={knee}, flexor={flexor} time / hinge-mono "
+                             "time (both default threads)", f"<= {TARGETS['mcr']:g}x slower",
+                             lambda r: r <= TARGETS["mcr"]))
+    for a, b, text in (("scalar1", "kernel1", "scalar CasADi kernel / vector kernel (1 thread)"),
+                       ("kernel1", "plain_c", "vector kernel alone 1 thread / plain C loop"),
                        ("numpy", "kernel", "hand-written NumPy / kernel alone (default threads)"),
-                       ("kernel1", "plain_c", "kernel alone 1 thread / plain C loop")):
+                       ("scalar1", "plain_c", "scalar CasADi kernel 1 thread / plain C loop")):
         if a in best and b in best:
-            lines.append(f"| (diag.) {text} | "
-                         + " | ".join(f"{ratio(a, b, n):.2f}x" for n in SIZES) + " | | |")
+            lines.append(row(a, b, f"(diag.) {text}"))
     out_mb = memory["output_bytes"] / 1e6
     peak_ratio = memory["rss_peak"] / memory["output_bytes"]
     lines += [
@@ -643,22 +706,26 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         "samples", "",
         "`kneestab.studies.sweeps.force_length_sweep(model, X, V, FG, np.linspace(0.5, 1.8, "
         f"{SWEEP_GRID}), muscle=\"both\")`: a {SWEEP_GRID} x {SWEEP_GRID} grid of the ascending "
-        "and descending limb widths of both muscles on the default knee bend; per set one "
-        "`Model.with_params` (the `prepare` kernel and parameter checks) and one "
-        "`Model.evaluate` with minimal activations, plus the per-set fractions. Best of "
-        f"{SWEEP_REPEATS}; one thread (200 samples are below the threading threshold).", "",
-        "| variant | sets | total (s) | sets/s | us per set | of which `with_params` (us) | "
-        "impossible sets | whole-cycle stable & feasible sets | fraction stable & feasible "
-        f"(min..max) | target: < {TARGETS['sweep']:g} s |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---|---|",
+        "and descending limb widths of both muscles on the default knee bend, minimal "
+        "activations, the per-set fractions. The sweep calls `Model.evaluate_many` once "
+        "(prepare over all sets, the vector kernel over all sets and samples, both cores), "
+        "keeping the 3 outputs it needs; `evaluate_many` on the same table with all 39 outputs "
+        f"(624 MB) beside it. Best of {SWEEP_REPEATS}. The old route, one `with_params` + one "
+        f"`evaluate` per set, timed on {OLD_ROUTE_SETS} sets and scaled.", "",
+        "| variant | sets | sweep (s) | sets/s | `evaluate_many`, 3 outputs (s) | "
+        "`evaluate_many`, all outputs (s) | old route (s) | speed-up | whole-cycle stable & "
+        f"feasible sets | fraction stable & feasible (min..max) | target: < "
+        f"{TARGETS['sweep']:g} s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for sw in sweep.values():
         lines.append(
-            f"| knee={sw['knee']}, flexor={sw['flexor']} | {sw['sets']:,} | {sw['seconds']:.2f} | "
-            f"{sw['sets'] / sw['seconds']:,.0f} | {sw['seconds'] / sw['sets'] * 1e6:.0f} | "
-            f"{sw['with_params'] * 1e6:.0f} | {sw['impossible']} | {sw['whole_cycle']} | "
+            f"| knee={sw['knee']}, flexor={sw['flexor']} | {sw['sets']:,} | {sw['sweep']:.2f} | "
+            f"{sw['sets'] / sw['sweep']:,.0f} | {sw['many_sweep']:.2f} | {sw['many_all']:.2f} | "
+            f"{sw['old_route']:.2f} | {sw['old_route'] / sw['sweep']:.1f}x | "
+            f"{sw['whole_cycle']} | "
             f"{sw['fraction_range'][0]:.2f}..{sw['fraction_range'][1]:.2f} | "
-            f"{_met(sw['seconds'] < TARGETS['sweep'])} |")
+            f"{_met(sw['sweep'] < TARGETS['sweep'])} |")
     lines += [
         "", "## Derivation, compilation, start-up", "",
         "| step | whole subprocess (s) | in-process (s) | |", "|---|---:|---:|---|",
@@ -697,6 +764,15 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         f"| CSV | {trial_io['csv'] * 1e3:.1f} |",
         f"| C3D, including the child-process parse | {trial_io['c3d'] * 1e3:.1f} |",
         f"| of which the child-process parse | {trial_io['probe'] * 1e3:.1f} |",
+        "", "## The comparison and the demo", "",
+        "The full `kneestab compare` (all variants, Floquet multipliers, perturbations, the "
+        "Floquet optima) and `make demo`'s `kneestab demo` (fit, analyze, compare on the "
+        "synthetic subject), each once in a subprocess on this machine.", "",
+        "| command | wall time (s) | target | |", "|---|---:|---|---|",
+        f"| `kneestab compare --out <tmp>` | {runs['compare']:.0f} | < {TARGETS['compare']:g} s "
+        f"| {_met(runs['compare'] < TARGETS['compare'])} |",
+        f"| `kneestab demo --out <tmp>` | {runs['demo']:.0f} | < {TARGETS['demo']:g} s | "
+        f"{_met(runs['demo'] < TARGETS['demo'])} |",
         "", f"Benchmark wall time: {elapsed:.0f} s.", "",
     ]
     return "\n".join(lines)
@@ -716,9 +792,10 @@ def main() -> int:
         raise SystemExit("no C compiler for the plain C contender")
     log("building contenders (lambdify of the SymPy programs takes a few seconds) ...")
     pc = plain_c.PlainC()
+    nb = numba_contender()
     worker = InterpreterWorker()
     try:
-        contenders = make_contenders(model, worker, pc)
+        contenders = make_contenders(model, worker, pc, nb)
         log("timing ...")
         best = run_speed(contenders)
     finally:
@@ -741,8 +818,10 @@ def main() -> int:
     trial_io = run_trials()
     log("parameter-space study on 1 and 2 Dask workers ...")
     study = explore_bench.run_explore()
+    log("kneestab compare and kneestab demo ...")
+    runs = run_compare_and_demo()
     text = report(contenders, best, memory, derive, cold, warm, sweep, simulation, build,
-                  trial_io, time.perf_counter() - t_start)
+                  trial_io, runs, time.perf_counter() - t_start)
     text += "\n" + explore_bench.section(study)
     print(text)
     atomic_write_text(BENCH / "RESULTS.md", text)
