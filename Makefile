@@ -29,6 +29,7 @@ derive: install           ## regenerate generated/ from derivations/ (SymPy, pin
 	PYTHONHASHSEED=0 $(PY) -m derivations
 
 bench: build              ## speed and memory table
+	$(PY) -m pip install --quiet -e ".[bench]"
 	$(PY) bench/bench.py
 
 clean:
