@@ -29,7 +29,7 @@ derive: install           ## regenerate generated/ from derivations/ (SymPy, pin
 	PYTHONHASHSEED=0 $(PY) -m derivations
 
 bench: build              ## speed and memory table
-	$(PY) -m pip install --quiet -e ".[bench]"
+	$(PY) -c "import numba" 2>/dev/null || $(PY) -m pip install --quiet -e ".[bench]"
 	$(PY) bench/bench.py
 
 clean:

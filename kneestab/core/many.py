@@ -15,19 +15,24 @@ from kneestab.core.result import verdict_codes
 class ManyResults:
     """Fields as attributes, (sets, samples) arrays: ``res.Ee``, ``res.a2``, ``res.stable``
     (bool), ``res.case`` (int); an invalid set's row is NaN, False or case 0; ``res.verdict_code`` (int8: 2 stable, 1 marginal, 0 unstable,
-    the single-set ``Result.verdict_code``). ``valid`` (sets,) bool; ``errors``: per set None
-    or the message of the ``ParameterError`` / ``RangeError`` that ``with_params`` and
-    ``evaluate`` would raise for it; ``params``: name -> (sets,) values of every parameter;
+    the single-set ``Result.verdict_code``). ``valid`` (sets,) bool; ``exceptions``: per set
+    None or the ``ParameterError``, ``RangeError``, ``KernelError`` or ``InputError`` that
+    ``with_params`` and ``evaluate`` raise for it (``errors``: as text); ``params``: name -> (sets,) values of every parameter;
     ``X``, ``V``, ``FG`` the trajectory (1-D) or trajectories (sets, samples)."""
 
-    def __init__(self, model, params: dict, raw: dict, valid: np.ndarray, errors: list,
+    def __init__(self, model, params: dict, raw: dict, valid: np.ndarray, exceptions: list,
                  inputs: dict):
         self.model = model
         self.params = MappingProxyType(params)
-        self.valid, self.errors = valid, errors
+        self.valid, self.exceptions = valid, exceptions
         self.X, self.V, self.FG = inputs["X"], inputs["V"], inputs["FG"]
         self._raw = raw
         self._fields: dict = {}
+
+    @property
+    def errors(self) -> list[str | None]:
+        """Per set None or "ParameterError: <message>" (the exception's type and text)."""
+        return [None if e is None else f"{type(e).__name__}: {e}" for e in self.exceptions]
 
     @property
     def names(self) -> list[str]:

@@ -380,13 +380,13 @@ class Model:
             for name, j in rows.items():
                 raw[name][sets] = out[j]
             suspect[sets] = self._suspect_sets(out, hi[sets], nonfinite)
-        errors = [None] * table.shape[0]
+        failures: list = [None] * table.shape[0]
         for s in np.flatnonzero(~valid | suspect):   # the single-set checks give the message
             try:
                 model = self.with_params(**dict(zip(names, table[s][self._columns(names)])))
                 model.evaluate(*(data[k] if one else data[k][s] for k in ("X", "V", "FG")))
             except (ParameterError, RangeError, KernelError, InputError) as exc:
-                errors[s] = f"{type(exc).__name__}: {exc}"
+                failures[s] = exc
                 valid[s] = False
                 for values in raw.values():
                     values[s] = np.nan
@@ -395,7 +395,7 @@ class Model:
                     raise KernelError(f"evaluate_many refused set {s}, which with_params and "
                                       "evaluate accept; please report this")
         params_out = {name: table[:, i] for i, name in enumerate(self._values)}
-        return ManyResults(self, params_out, raw, valid, errors, data)
+        return ManyResults(self, params_out, raw, valid, failures, data)
 
     def _trajectories(self, X, V, FG, n_sets: int) -> dict[str, np.ndarray]:
         """X, V, FG checked as ``evaluate`` checks them: all 1-D (one trajectory for every

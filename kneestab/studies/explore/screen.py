@@ -1,7 +1,7 @@
 """The frozen-time screen of one chunk of parameter sets: one row per set and variant.
 
 Per set, one knee bend (``parameter_space.knee_bend_of``: the same X(t) for every variant);
-per variant one ``Model.with_params`` and one ``Model.evaluate`` (the minimal stabilising
+per variant one ``Model.evaluate_many`` over the chunk's sets (the minimal stabilising
 activations, Eq. 15-16 with the study's stiffness margin), the three-way verdict per sample
 (``Result.verdict``) reduced to the fractions below, and the knee's plausibility
 (``Model.plausibility``: the tier met and its key numbers). A set whose geometry is impossible,
@@ -15,6 +15,7 @@ frozen-time verdict survives the time variation.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -90,19 +91,23 @@ def columns(study: Study, plausibility: list[str]) -> list[str]:
 
 def screen(study: Study, first: int, unit: np.ndarray, plausibility: list[str]) -> dict:
     """Rows (column -> array) of the sets ``first``, ``first + 1``, ... at the unit-cube
-    points ``unit`` (one per row of it), every variant of the study each."""
+    points ``unit`` (one per row of it), every variant of the study each: per variant one
+    ``Model.evaluate_many`` over all the chunk's sets (each set its own knee bend)."""
     names = columns(study, plausibility)
     rows: dict[str, list] = {n: [] for n in names}
     coordinates = [r.name for r in study.ranges]
-    for offset, point in enumerate(study.points(unit)):
-        trajectory = {n: v for n, v in point.items()
-                      if n in space.BOX and space.BOX[n].kind == "trajectory"}
-        lifts = space.leaves_ground(point)
-        t, X, V, FG = space.knee_bend_of(point, study.samples)
-        shared: dict = {}
+    points = list(study.points(unit))
+    bends = [space.knee_bend_of(point, study.samples) for point in points]
+    bend = [np.vstack([b[k] for b in bends]) for k in range(4)]   # t, X, V, FG: (sets, N)
+    trajectory = [{n: v for n, v in point.items()
+                   if n in space.BOX and space.BOX[n].kind == "trajectory"} for point in points]
+    lifts = [space.leaves_ground(point) for point in points]
+    shared: list[dict] = [{} for _ in points]   # per set: knee -> (plausibility, model)
+    screened = {variant: _screen_variant(study, variant, points, trajectory, lifts, bend,
+                                         shared) for variant in study.variants}
+    for offset, point in enumerate(points):
         for variant in study.variants:
-            values = _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG,
-                                     shared)
+            values = screened[variant][offset]
             rows["set"].append(first + offset)
             rows["variant"].append(variant)
             for name in coordinates:
@@ -123,67 +128,94 @@ def _array(name: str, values: list) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
-def _screen_variant(study, variant, point, trajectory, lifts, t, X, V, FG, shared) -> dict:
-    """One row's values; ``shared``: knee -> (plausibility, model) of this set so far."""
+#: the evaluate_many outputs the metrics need; the biarticular condition's on top
+_OUTPUTS = ["a1", "a2", "Ee", "Ef", "S", "B", "feasible", "eig1_re"]
+_BI_OUTPUTS = ["Ge", "fme", "Gf", "dGf_dX"]
+
+
+def _screen_variant(study, variant, points, trajectory, lifts, bend, shared) -> list[dict]:
+    """One variant's values for every set of the chunk, in the order of ``points``."""
     knee, flexor = variant.split("_", 1)
-    try:
-        model = _base(variant).with_params(**changes_for(study, point, knee, flexor))
-    except ParameterError:
-        return {"status": "impossible_geometry", "tier": 0}
-    if lifts:   # no knee bend: nothing to screen, no plausibility to ask of it
-        return {"status": "feet_leave_ground", "tier": 0}
-    try:
-        known = shared.get(knee)   # the other flexor of this knee, on this set
-        plaus = (for_other_flexor(known[0], known[1], model, trajectory) if known
-                 else model.plausibility(X=X, point=trajectory))
-    except KernelError:
-        return {"status": "kernel_error", "tier": 0}
-    shared[knee] = (plaus, model)
-    out = {"tier": TIER_CODES[plaus.tier],
-           **{f"plaus_{n}": v for n, v in plaus.values().items()}}
-    try:
-        res = model.evaluate(X, V, FG)   # no t: the metrics need none, and t is checked
-    except RangeError:
-        return {**out, "status": "outside_range"}
-    except KernelError:
-        return {**out, "status": "kernel_error"}
-    out.update(metrics(res), status="ok")
+    base = _base(variant)
+    changes = [changes_for(study, point, knee, flexor) for point in points]
+    table = {n: np.array([c.get(n, base.params[n]) for c in changes])
+             for n in dict.fromkeys(n for c in changes for n in c)}
+    t, X, V, FG = bend
+    outputs = _OUTPUTS + (_BI_OUTPUTS if flexor == "bi" else [])
+    many = base.evaluate_many(table, X, V, FG, outputs=outputs)
+    found = metrics(many)
     if flexor == "bi":
-        out["fraction_bi_condition"] = float(biarticular_condition(res).mean())
+        found["fraction_bi_condition"] = biarticular_condition(many).mean(axis=-1)
     if study.zero_margin:   # the paper's Eq. 15-16 exactly: on the boundary is "marginal"
-        paper = model.with_params(stiffness_margin=0.0).evaluate(X, V, FG)
+        paper = base.evaluate_many({**table, "stiffness_margin": np.zeros(len(points))},
+                                   X, V, FG, outputs=_OUTPUTS)
         ok = (paper.verdict_code > 0) & paper.feasible
-        out["fraction_stable_and_feasible_k0"] = float(ok.mean())
-        out["whole_cycle_k0"] = float(ok.all())
-    if study.floquet and out["whole_cycle"] == 1.0:
+        found["fraction_stable_and_feasible_k0"] = np.where(paper.valid, ok.mean(axis=-1),
+                                                            math.nan)
+        found["whole_cycle_k0"] = np.where(paper.valid, ok.all(axis=-1), math.nan)
+    out = []
+    for s, failure in enumerate(many.exceptions):
+        if isinstance(failure, ParameterError):
+            out.append({"status": "impossible_geometry", "tier": 0})
+            continue
+        if lifts[s]:   # no knee bend: nothing to screen, no plausibility to ask of it
+            out.append({"status": "feet_leave_ground", "tier": 0})
+            continue
+        model = base.with_params(**changes[s])
         try:
-            fl = cycle_floquet(model, t, res.Ee, res.Ef, (X[0], V[0]))
-            out["floquet_radius"] = fl.spectral_radius
-        except KneestabError:
-            out["status"] = "floquet_failed"
+            known = shared[s].get(knee)   # the other flexor of this knee, on this set
+            plaus = (for_other_flexor(known[0], known[1], model, trajectory[s]) if known
+                     else model.plausibility(X=X[s], point=trajectory[s]))
+        except KernelError:
+            out.append({"status": "kernel_error", "tier": 0})
+            continue
+        shared[s][knee] = (plaus, model)
+        values = {"tier": TIER_CODES[plaus.tier],
+                  **{f"plaus_{n}": v for n, v in plaus.values().items()}}
+        if failure is not None:
+            if not isinstance(failure, (RangeError, KernelError)):
+                raise failure
+            status = "outside_range" if isinstance(failure, RangeError) else "kernel_error"
+            out.append({**values, "status": status})
+            continue
+        values.update({name: float(column[s]) for name, column in found.items()},
+                      status="ok")
+        if study.floquet and values["whole_cycle"] == 1.0:
+            try:
+                fl = cycle_floquet(model, t[s], many.Ee[s], many.Ef[s], (X[s, 0], V[s, 0]))
+                values["floquet_radius"] = fl.spectral_radius
+            except KneestabError:
+                values["status"] = "floquet_failed"
+        out.append(values)
     return out
 
 
-def metrics(res) -> dict[str, float]:
-    """The frozen-time metrics of one evaluated cycle (``METRICS``; no Floquet)."""
+def metrics(res) -> dict[str, np.ndarray]:
+    """The frozen-time metrics (``METRICS``; no Floquet) of one evaluated cycle (a ``Result``:
+    numbers) or of many (``ManyResults``: one per set, NaN for an invalid set)."""
     code = res.verdict_code
     feasible = res.feasible
     stable = code == 2
     ok = stable & feasible
-    n = code.size
-    return {"fraction_stable_and_feasible": np.count_nonzero(ok) / n,
-            "fraction_stable": np.count_nonzero(stable) / n,
-            "fraction_marginal": np.count_nonzero(code == 1) / n,
-            "fraction_feasible": np.count_nonzero(feasible) / n,
-            "whole_cycle": float(ok.all()),
-            "max_real_eigenvalue": _largest(res.max_real_eig),
-            "max_Ee": _largest(res.Ee), "max_Ef": _largest(res.Ef)}
+    n = code.shape[-1]
+    found = {"fraction_stable_and_feasible": np.count_nonzero(ok, axis=-1) / n,
+             "fraction_stable": np.count_nonzero(stable, axis=-1) / n,
+             "fraction_marginal": np.count_nonzero(code == 1, axis=-1) / n,
+             "fraction_feasible": np.count_nonzero(feasible, axis=-1) / n,
+             "whole_cycle": ok.all(axis=-1).astype(float),
+             "max_real_eigenvalue": _largest(res.max_real_eig),
+             "max_Ee": _largest(res.Ee), "max_Ef": _largest(res.Ef)}
+    valid = getattr(res, "valid", None)
+    if valid is not None:
+        found = {name: np.where(valid, values, math.nan) for name, values in found.items()}
+    return found
 
 
-def _largest(a: np.ndarray) -> float:
-    """Largest entry, NaN (unsolvable samples) left out; NaN if all are."""
-    top = a.max()
-    if top == top:          # no NaN: the plain maximum is nanmax (and 3x faster)
-        return float(top)
-    a = a[~np.isnan(a)]
-    return float(a.max()) if a.size else math.nan
+def _largest(a: np.ndarray) -> np.ndarray:
+    """Largest entry along the last axis, NaN (unsolvable samples) left out; NaN if all are."""
+    top = a.max(axis=-1)
+    if not np.isnan(top).any():   # no NaN: the plain maximum is nanmax (and 3x faster)
+        return top
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # an all-NaN row: NaN, as wanted
+        return np.nanmax(a, axis=-1)
