@@ -30,8 +30,11 @@ from kneestab.kernels.artefacts import Artefacts
 #: -fno-semantic-interposition lets gcc inline CasADi's exported helpers (casadi_sq, ...);
 #: -ffp-contract=off: no fused multiply-add, so the vector and the scalar kernels round alike;
 #: -fno-math-errno: sqrt is one (vector) instruction (errno is never read; NaN stays NaN)
-CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-semantic-interposition",
+CFLAGS = ["-fPIC", "-shared", "-pthread", "-fno-semantic-interposition",
           "-ffp-contract=off", "-fno-math-errno"]
+#: per library part: -O3 makes the vector kernels ~15 % faster for ~1 s more compiling; the
+#: dynamics (Eq. 10 with its derivatives, 14 s at -O2 for the four-bar) stay at -O2
+OPTIMISE = {"kernels": "-O3", "dynamics": "-O2"}
 #: the machine's own instruction set (AVX2: 4 samples per vector), where the compiler has it
 NATIVE = ["-march=native"]
 
@@ -168,7 +171,7 @@ def build_library(artefacts: Artefacts, variant: str,
         raise KernelError(f"unknown library part {part!r}: 'kernels' or 'dynamics'")
     sources = [artefacts.bytes(c_name) for c_name in c_names] + [p.read_bytes() for p in extra]
     native, target = target_flags(tuple(cc))
-    flags = CFLAGS + list(native)
+    flags = [OPTIMISE[part], *CFLAGS, *native]
     key = hashlib.sha256()
     for piece in sources + [_compiler_identity(cc).encode(), " ".join(flags).encode(),
                             target.encode(),

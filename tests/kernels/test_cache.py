@@ -202,3 +202,19 @@ def test_forced_backends(tmp_path):
     assert out.returncode != 0 and "KernelError" in out.stderr
     out = _probe(tmp_path, KNEESTAB_BACKEND="gpu")
     assert out.returncode != 0 and "KNEESTAB_BACKEND='gpu'" in out.stderr
+
+
+def test_cache_key_covers_the_instruction_set(tmp_path, monkeypatch):
+    """A cache shared by machines with other processors: the target's predefined macros
+    (__AVX2__, ...) are part of the key, so no machine loads a library built for another."""
+    from kneestab import kernels
+    from kneestab.kernels import cache
+    monkeypatch.setenv("KNEESTAB_CACHE", str(tmp_path))
+    art = kernels.artefacts()
+    native = cache.target_flags(tuple(kernels.cache.config.compiler()))
+    assert "#define __STDC__ 1" in native[1]   # the macros were read
+    a = cache.build_library(art, "hinge_mono")
+    monkeypatch.setattr(cache, "target_flags",
+                        lambda cc: (native[0], native[1] + "#define __OTHER_CPU__ 1\n"))
+    b = cache.build_library(art, "hinge_mono")
+    assert a != b and a.exists() and b.exists()

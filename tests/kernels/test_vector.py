@@ -137,8 +137,9 @@ def _library_without_libmvec(variant: str, folder) -> ks.CompiledBackend:
         files[-1].write_bytes(art.bytes(name))
     lib = folder / "plain.so"
     native, _ = cache.target_flags(tuple(cc))
-    subprocess.run(cc + cache.CFLAGS + list(native) + ["-DKS_NO_LIBMVEC", *map(str, files),
-                   str(cache._csrc()), "-o", str(lib), "-lm"], check=True, capture_output=True)
+    flags = [cache.OPTIMISE["kernels"], *cache.CFLAGS, *native, "-DKS_NO_LIBMVEC"]
+    subprocess.run(cc + flags + [*map(str, files), str(cache._csrc()), "-o", str(lib), "-lm"],
+                   check=True, capture_output=True)
     return ks.CompiledBackend(lib)
 
 
