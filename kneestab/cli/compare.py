@@ -51,6 +51,9 @@ def add_arguments(parser) -> None:
     study.add_argument("--no-dynamics", action="store_true",
                        help="skip the Floquet multipliers and perturbation responses")
     study.add_argument("--no-optimum", action="store_true", help=NO_OPTIMUM_HELP)
+    study.add_argument("--workers", type=int, default=None,
+                       help="processes that study the variants side by side (default: one "
+                       "per core, at most one per variant)")
 
 
 def run(args) -> int:
@@ -67,7 +70,7 @@ def run(args) -> int:
     params = _params(args.params, args.knee, args.flexor)
     options = {"dynamics": not args.no_dynamics, "optimum": not args.no_optimum,
                "knee": args.knee, "flexor": args.flexor, "params": params,
-               "progress": None}
+               "progress": None, "workers": args.workers}
     if args.trial:
         t, X, V, FG, mass, how = trial_cycle(args, params)
         note(f"compare: {how}")

@@ -13,6 +13,9 @@ def add_arguments(parser) -> None:
     add_out_arguments(parser, "out/demo")
     parser.add_argument("--samples", type=int, default=400,
                         help="samples over one default knee bend in the comparison")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="processes that study the compared variants side by side "
+                        "(default: one per core, at most one per variant)")
     parser.add_argument("--data-dir", action="store_true",
                         help="print the folder of the shipped demo subject's files (trials in "
                         "CSV and C3D, MVC recordings, subject.toml) and exit")
@@ -32,7 +35,7 @@ def run(args) -> int:
     print(f"kneestab demo: the synthetic subject in {demo.data_dir()}", flush=True)
     with Progress("demo") as progress:
         results = demo.run(args.out, samples=args.samples, progress=progress,
-                           formats=args.format, command=command_line())
+                           formats=args.format, command=command_line(), workers=args.workers)
     for line in demo.narrative(results):
         print(line, flush=True)
     print(f"reports: {Path(args.out) / 'fit'}, {Path(args.out) / 'analyze'}, "

@@ -27,13 +27,14 @@ def data_dir() -> Path:
 
 
 def run(out, *, samples: int = 400, progress: ProgressFn | None = None, formats=None,
-        command: str | None = None) -> dict:
+        command: str | None = None, workers: int | None = None) -> dict:
     """fit -> analyze -> compare on the shipped subject; reports into ``out``.
 
     ``progress(done, total, message)`` hears of each step, those of the comparison named as
     :func:`kneestab.studies.compare.compare` names them, weighted by their measured cost.
     ``formats``: the figures' formats (png, svg, pdf; default png); ``command``: the command
-    line the reports name as their maker.
+    line the reports name as their maker; ``workers``: the comparison's processes
+    (:func:`kneestab.studies.compare.compare`; default: one per core).
     Returns ``{"fit", "analysis", "comparison"}``; :func:`narrative` says what they found."""
     from kneestab import legpress
     from kneestab.core import Model
@@ -73,7 +74,7 @@ def run(out, *, samples: int = 400, progress: ProgressFn | None = None, formats=
     analysis = analyze(bends, model, mvc=mvc)
     write_analysis_report(analysis, out / "analyze", formats=formats, command=command)
     muscles = {k: v for k, v in params.items() if k in ("m", "fiso_e", "vmax_e", "pmax_e")}
-    comparison = compare(samples=samples, params=muscles,
+    comparison = compare(samples=samples, params=muscles, workers=workers,
                          progress=plan.within("compare", "3/3 compare: "))
     plan.start("report", "3/3 compare: writing the report")
     write_comparison_report(comparison, out / "compare", formats=formats, command=command)

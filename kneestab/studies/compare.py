@@ -8,6 +8,8 @@ influence of co-activation. ``trial_cycle`` takes the trajectory from a measured
 """
 from __future__ import annotations
 
+import copyreg
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -365,7 +367,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
             coactivation=(0.0, 0.02, 0.05, 0.1, 0.2), samples: int = 600,
             sweeps: bool = True, dynamics: bool = True, optimum: bool = True,
             knee: str | None = None, flexor: str | None = None,
-            progress=None) -> Comparison:
+            progress=None, workers: int | None = 1) -> Comparison:
     """Evaluate the four variants (and the geometric biarticular check) on one trajectory.
 
     Without a trajectory the default knee bend is used (``samples`` over one cycle).
@@ -386,6 +388,13 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     weighted by their measured cost (:data:`COST`, ``cycle.COST``, ``optimal.COST``), so
     that ``done / total`` estimates the fraction of the time spent; IPOPT's iterations are
     details of their step (the same ``done``).
+    ``workers``: processes that study the variants side by side (sweeps, cycle study,
+    sensitivities; the variants are independent), the costliest first; None: one per core,
+    at most one per variant (one without ``dynamics``); the default 1 is this process. The
+    results are the same as in one process: each worker (spawned, so a script calling this
+    needs the ``if __name__ == "__main__":`` guard) rebuilds its variant from the knee,
+    flexor and parameters and runs the same code on the same numbers. ``kneestab compare``
+    and ``kneestab demo`` use one per core.
     """
     chosen = [k for k in PAPER_VARIANTS if knee in (None, k[0]) and flexor in (None, k[1])]
     if not chosen:
@@ -407,9 +416,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
                              "time t of the trajectory; pass t or dynamics=False")
         t = np.arange(X.size, dtype=float)
 
-    from kneestab.studies import cycle
     from kneestab.studies import sweeps as sw  # lazy: matplotlib-free until a report is written
-    from kneestab.studies.sensitivity import stability_sensitivities
     names = [LABELS[k] for k in chosen]
     plan = Steps(checked(progress), steps(names, sweeps=sweeps, dynamics=dynamics,
                                           optimum=optimum, checks=len(geometric)))
@@ -423,19 +430,19 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     variants = [run(key) for key in chosen]
     for v in variants:
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
-    for i, v in enumerate(variants, 1):
-        which = f"{v.label} ({i}/{len(variants)})"
-        if sweeps:
-            plan.start(f"{v.label} sweeps", f"{which}: sweeps (force-length, plateau, "
-                       "uncertain parameters)")
-            v.sweeps = {"force_length_extensor": sw.force_length_sweep(v.model, X, V, FG),
-                        "plateau_extensor": sw.plateau_sweep(v.model, X, V, FG),
-                        **sw.uncertain_parameter_sweeps(v.model, X, V, FG)}
-        if dynamics:
-            v.cycle = cycle.study(v.model, v.result, optimum=optimum,
-                                  progress=plan.within(f"{v.label} cycle", f"{which}: "))
-            plan.start(f"{v.label} sensitivities", f"{which}: sensitivities of max Re lambda")
-            v.sensitivity = stability_sensitivities(v.model, X, V, FG, t=t, cyclic=True)
+    jobs = [(f"{v.label} ({i}/{len(variants)})", v) for i, v in enumerate(variants, 1)]
+    if workers is None:
+        workers = min(len(variants), len(os.sched_getaffinity(0))) if dynamics else 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers must be a positive integer or None, got {workers!r}")
+    if workers > 1 and len(variants) > 1:
+        _in_workers(jobs, workers, plan, t, X, V, FG, sweeps=sweeps, dynamics=dynamics,
+                    optimum=optimum)
+    else:
+        for which, v in jobs:
+            v.sweeps, v.cycle, v.sensitivity = _variant_studies(
+                v.model, v.result, which, plan, t, X, V, FG, sweeps=sweeps, dynamics=dynamics,
+                optimum=optimum)
     checks = [run(key) for key in geometric]
     if sweeps and checks:  # how much the biarticular result depends on the hip:knee ratio
         plan.start("checks", "geometric biarticular path: hip:knee ratio sweep")
@@ -445,6 +452,122 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     plan.finish("done")
     first = variants[0].result
     return Comparison(first.t, first.X, first.V, first.FG, variants, checks)
+
+
+def _variant_studies(model, result, which: str, plan: Steps, t, X, V, FG, *, sweeps: bool,
+                     dynamics: bool, optimum: bool) -> tuple:
+    """One variant's sweeps, cycle study and sensitivities (the steps ``"<label> sweeps"``,
+    ``"<label> cycle"`` and ``"<label> sensitivities"`` of ``plan``)."""
+    from kneestab.studies import cycle
+    from kneestab.studies import sweeps as sw
+    from kneestab.studies.sensitivity import stability_sensitivities
+    label = LABELS[(model.knee, model.flexor)]
+    found, study, sensitivity = {}, None, None
+    if sweeps:
+        plan.start(f"{label} sweeps", f"{which}: sweeps (force-length, plateau, "
+                   "uncertain parameters)")
+        found = {"force_length_extensor": sw.force_length_sweep(model, X, V, FG),
+                 "plateau_extensor": sw.plateau_sweep(model, X, V, FG),
+                 **sw.uncertain_parameter_sweeps(model, X, V, FG)}
+    if dynamics:
+        study = cycle.study(model, result, optimum=optimum,
+                            progress=plan.within(f"{label} cycle", f"{which}: "))
+        plan.start(f"{label} sensitivities", f"{which}: sensitivities of max Re lambda")
+        sensitivity = stability_sensitivities(model, X, V, FG, t=t, cyclic=True)
+    return found, study, sensitivity
+
+
+def _rebuild(cls, state: dict):
+    obj = cls.__new__(cls)
+    obj.__dict__.update(state)
+    return obj
+
+
+def _reduce_result(result):
+    """Pickle a ``Result`` by its attributes (its ``__getattr__`` for fields would recurse
+    on a half-built copy): the worker processes of :func:`compare` send them back."""
+    return _rebuild, (type(result), dict(result.__dict__))
+
+
+def _register_pickling() -> None:
+    from kneestab.core import Result
+    copyreg.pickle(Result, _reduce_result)
+
+
+#: the progress queue of a worker process (set by ``_init_worker``)
+_QUEUE = None
+
+
+def _init_worker(queue) -> None:
+    global _QUEUE
+    _QUEUE = queue
+    _register_pickling()
+
+
+def _worker(index: int, knee: str, flexor: str, params: dict, which: str, weights: list,
+            t, X, V, FG, options: dict) -> tuple:
+    """In a worker process: rebuild the variant, evaluate it and run its studies; progress
+    goes to the parent as ``(index, done, total, message)`` on the queue."""
+    model = Model(knee, flexor).with_params(**params)
+    result = model.evaluate(X, V, FG, t=t)
+    queue = _QUEUE
+    progress = None if queue is None else (
+        lambda d, n, m: queue.put((index, d, n, m)))
+    plan = Steps(progress, weights)
+    out = _variant_studies(model, result, which, plan, t, X, V, FG, **options)
+    plan.finish("")
+    return out
+
+
+def _in_workers(jobs, workers: int, plan: Steps, t, X, V, FG, **options) -> None:
+    """Run the variants' studies (:func:`_variant_studies`) in ``workers`` processes (spawned:
+    CasADi's objects do not survive a fork or a pickle, so each worker builds its own), the
+    costliest first; their progress is reported as the sum of the variants' shares of
+    ``plan``'s steps."""
+    import multiprocessing
+    import queue as queues
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    _register_pickling()
+    parts = {}   # variant -> its steps in the plan, with their weights (s)
+    for which, v in jobs:
+        names = [f"{v.label} {step}" for step in ("sweeps", "cycle", "sensitivities")]
+        parts[which] = [(n, plan.weight[n] / 10) for n in names if n in plan.weight]
+    order = sorted(range(len(jobs)), key=lambda i: -sum(w for _, w in parts[jobs[i][0]]))
+    base = min(plan.offset[n] for which, _ in jobs for n, _ in parts[which])
+    share = {i: 0 for i in range(len(jobs))}
+    span = {i: sum(round(10 * w) for _, w in parts[jobs[i][0]]) for i in range(len(jobs))}
+    context = multiprocessing.get_context("spawn")
+    queue = context.Queue() if plan.progress is not None else None
+
+    def drain(block: float) -> None:
+        while queue is not None:
+            try:
+                i, d, n, message = queue.get(timeout=block)
+            except queues.Empty:
+                return
+            block = 0.0
+            share[i] = max(share[i], span[i] * min(d, n) // n if n else 0)
+            if message:
+                plan.done = max(plan.done, base + sum(share.values()))
+                plan.progress(plan.done, plan.total, message)
+
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
+                             initargs=(queue,)) as pool:
+        futures = {}
+        for i in order:
+            which, v = jobs[i]
+            params = {k: float(x) for k, x in v.model.params.items()}
+            futures[pool.submit(_worker, i, v.knee, v.flexor, params, which, parts[which],
+                                t, X, V, FG, options)] = i
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=0.0 if queue is not None else None,
+                                     return_when=FIRST_COMPLETED)
+            for f in finished:
+                v = jobs[futures[f]][1]
+                v.sweeps, v.cycle, v.sensitivity = f.result()
+            drain(0.2)
+    drain(0.0)
 
 
 class TrialCycle(NamedTuple):

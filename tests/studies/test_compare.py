@@ -19,8 +19,23 @@ from kneestab.studies.compare import PAPER_VARIANTS, compare
 def comparison():
     """Everything but the optimal co-activation, which the demo's test checks on the demo's
     comparison (the same four variants at the same 120 samples: computing it twice cost
-    about 2.5 minutes of the suite)."""
-    return compare(samples=120, coactivation=(0.0, 0.1), optimum=False)
+    about 2.5 minutes of the suite). The variants are studied in two worker processes, as
+    ``kneestab compare`` does; ``test_workers_give_the_serial_result`` checks that against
+    one process."""
+    return compare(samples=120, coactivation=(0.0, 0.1), optimum=False, workers=2)
+
+
+def test_workers_give_the_serial_result(comparison):
+    """A variant studied in this process (one variant: no workers) has the same summary,
+    number for number, as the same variant studied in a worker."""
+    alone = compare(samples=120, coactivation=(0.0, 0.1), optimum=False, knee="hinge",
+                    flexor="bi", workers=2)
+    mine = json.dumps(alone.to_dict()["variants"]["hinge_bi"], sort_keys=True)
+    theirs = json.dumps(comparison.to_dict()["variants"]["hinge_bi"], sort_keys=True)
+    assert mine == theirs
+    assert comparison.variants[1].cycle.floquet is not None    # the worker did the dynamics
+    with pytest.raises(InputError, match="workers"):
+        compare(samples=20, dynamics=False, workers=0)
 
 
 def test_all_four_variants_and_the_headline(comparison):
