@@ -1,6 +1,9 @@
-/* Batch driver for the generated per-sample kernels (compiled into the same library).
+/* Batch drivers for the generated kernels (compiled into the same library).
  *
- * Evaluates a CasADi-generated function f(sample[n_sample], fixed_1, ..., fixed_k) -> out[n_out]
+ * ks_blocks runs a kernel's vector form (<name>_block, derivations/simd_c.py) on blocks of
+ * samples, optionally in sets with constant inputs of their own; ks_batch, the scalar path
+ * (prepare, and every kernel where the compiler had no vector types), evaluates a
+ * CasADi-generated function f(sample[n_sample], fixed_1, ..., fixed_k) -> out[n_out]
  * for n samples. Field j of sample i is fields[j][i * strides[j]] (stride 0 broadcasts one
  * value, so constant inputs need no array); output field j of sample i goes to out[j*n + i].
  * Non-finite outputs (NaN or +-inf) are counted, so the caller inspects them only when
