@@ -384,16 +384,17 @@ class Model:
         for s in np.flatnonzero(~valid | suspect):   # the single-set checks give the message
             try:
                 model = self.with_params(**dict(zip(names, table[s][self._columns(names)])))
-                model.evaluate(*(data[k] if one else data[k][s] for k in ("X", "V", "FG")))
+                res = model.evaluate(*(data[k] if one else data[k][s] for k in ("X", "V", "FG")))
             except (ParameterError, RangeError, KernelError, InputError) as exc:
                 failures[s] = exc
                 valid[s] = False
                 for values in raw.values():
                     values[s] = np.nan
-            else:
-                if not valid[s]:
-                    raise KernelError(f"evaluate_many refused set {s}, which with_params and "
-                                      "evaluate accept; please report this")
+            else:   # the batch's checks were stricter than the model's own: its result
+                columns = res.as_dict()
+                for name, values in raw.items():
+                    values[s] = columns[name]
+                valid[s] = True
         params_out = {name: table[:, i] for i, name in enumerate(self._values)}
         return ManyResults(self, params_out, raw, valid, failures, data)
 
