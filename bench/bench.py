@@ -72,8 +72,6 @@ SWEEP_SAMPLES = 200
 SWEEP_VARIANTS = (("hinge", "mono"), ("mcr", "bi"))
 SWEEP_REPEATS = 2
 OLD_ROUTE_SETS = 1000
-#: the outputs a sweep keeps (kneestab.studies.sweeps._evaluate_sets)
-SWEEP_OUTPUTS = ["stable", "feasible", "eig1_re"]
 
 
 def log(msg: str) -> None:
@@ -302,7 +300,8 @@ def run_sweeps() -> dict:
             "sweep": lambda m=model: sweeps.force_length_sweep(m, X, V, FG, factors,
                                                                muscle="both"),
             "many_all": lambda m=model, t=table: m.evaluate_many(t, X, V, FG),
-            "many_sweep": lambda m=model, t=table: m.evaluate_many(t, X, V, FG, outputs=SWEEP_OUTPUTS),
+            "many_sweep": lambda m=model, t=table: m.evaluate_many(t, X, V, FG,
+                                                                     outputs=sweeps.OUTPUTS),
         }
         best = dict.fromkeys(calls, math.inf)
         for _ in range(SWEEP_REPEATS):

@@ -66,6 +66,9 @@ METRICS = {
     "max_real_eigenvalue": "max over the samples of Re(eig[:, 0]) (1/s), NaN-safe",
 }
 
+#: the evaluate_many outputs the per-set metrics need
+OUTPUTS = ("stable", "feasible", "eig1_re")
+
 #: default factors on the force-length limb widths and on the plateau width
 LIMB_FACTORS = np.linspace(0.5, 2.0, 7)
 PLATEAU_FACTORS = np.linspace(0.25, 3.0, 12)
@@ -263,7 +266,7 @@ def _evaluate_sets(model, sets: Sequence[Mapping[str, float]], X, V, FG,
     names = list(dict.fromkeys(k for s in sets for k in s))
     table = {n: np.fromiter((s.get(n, current[n]) for s in sets), float, len(sets))
              for n in names} if names else {"m": np.full(len(sets), current["m"])}
-    many = model.evaluate_many(table, X, V, FG, outputs=["stable", "feasible", "eig1_re"])
+    many = model.evaluate_many(table, X, V, FG, outputs=OUTPUTS)
     stable, feasible = many.stable, many.feasible
     both = stable & feasible
     re = many.eig1_re
