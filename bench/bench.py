@@ -601,8 +601,12 @@ def _sci(n: int) -> str:
     return f"10^{int(round(math.log10(n)))}"
 
 
-def _met(ok: bool) -> str:
-    return "**met**" if ok else "**not met**"
+def _met(value: float, target: float, below: bool = True) -> str:
+    """"**met**" if value is below (or, ``below`` False, at least) the target, else how far
+    it misses, as a factor of the target."""
+    if value <= target if below else value >= target:
+        return "**met**"
+    return f"**not met**: {value / target if below else target / value:.2f}x off"
 
 
 def report(contenders, best, memory, derive, cold, warm, sweep, simulation, build, trial_io,
@@ -649,7 +653,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
 
     def row(a, b, text, target="", met=None, note=""):
         cells = " | ".join(f"{ratio(a, b, n):.2f}x" for n in SIZES)
-        verdict = "" if met is None else _met(met(ratio(a, b, big)))
+        verdict = "" if met is None else _met(ratio(a, b, big), *met)
         return f"| {text} | {cells} | {target} | {verdict}{note} |"
 
     moonshot = ratio("compiled1", "plain_c", big) <= TARGETS["plain_c_moonshot"]
@@ -659,16 +663,15 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         "|---|" + "---:|" * len(SIZES) + "---|---|",
         row("compiled1", "plain_c", "compiled 1 thread time / plain C loop time (per core)",
             f"<= {TARGETS['plain_c']:g}x (moonshot {TARGETS['plain_c_moonshot']:g}x)",
-            lambda r: r <= TARGETS["plain_c"], " (the moonshot too)" if moonshot else ""),
+            (TARGETS["plain_c"],), " (the moonshot too)" if moonshot else ""),
         row("numpy", "compiled", "hand-written NumPy time / compiled (default threads) time",
-            f">= {TARGETS['numpy']:g}x faster", lambda r: r >= TARGETS["numpy"]),
+            f">= {TARGETS['numpy']:g}x faster", (TARGETS["numpy"], False)),
         row("lambdify", "compiled", "lambdify time / compiled (default threads) time",
-            f">= {TARGETS['lambdify']:g}x faster", lambda r: r >= TARGETS["lambdify"]),
+            f">= {TARGETS['lambdify']:g}x faster", (TARGETS["lambdify"], False)),
     ]
     if "numba" in best:
         lines.append(row("compiled1", "numba", "compiled 1 thread time / numba time (per core)",
-                         f"< {TARGETS['numba']:g}x (beat numba)",
-                         lambda r: r < TARGETS["numba"]))
+                         f"< {TARGETS['numba']:g}x (beat numba)", (TARGETS["numba"],)))
     lines.append(row("compiled1", "compiled",
                      "compiled 1 thread time / compiled default threads time",
                      "(thread speed-up)"))
@@ -676,7 +679,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         if name in best:
             lines.append(row(name, "compiled", f"knee={knee}, flexor={flexor} time / hinge-mono "
                              "time (both default threads)", f"<= {TARGETS['mcr']:g}x slower",
-                             lambda r: r <= TARGETS["mcr"]))
+                             (TARGETS["mcr"],)))
     for a, b, text in (("scalar1", "kernel1", "scalar CasADi kernel / vector kernel (1 thread)"),
                        ("kernel1", "plain_c", "vector kernel alone 1 thread / plain C loop"),
                        ("numpy", "kernel", "hand-written NumPy / kernel alone (default threads)"),
@@ -693,7 +696,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         "| measure | MB | x output arrays | |", "|---|---:|---:|---|",
         f"| peak RSS increase during the call (VmHWM - VmRSS before) | "
         f"{memory['rss_peak'] / 1e6:.0f} | {peak_ratio:.2f} | target <= "
-        f"{TARGETS['memory']:g}x: {_met(peak_ratio <= TARGETS['memory'])} |",
+        f"{TARGETS['memory']:g}x: {_met(peak_ratio, TARGETS['memory'])} |",
         f"| RSS still held by the returned Result | {memory['rss_retained'] / 1e6:.0f} | "
         f"{memory['rss_retained'] / memory['output_bytes']:.2f} | |",
         f"| tracemalloc peak (NumPy buffers) | {memory['traced_peak'] / 1e6:.0f} | "
@@ -724,7 +727,7 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
             f"{sw['old_route']:.2f} | {sw['old_route'] / sw['sweep']:.1f}x | "
             f"{sw['whole_cycle']} | "
             f"{sw['fraction_range'][0]:.2f}..{sw['fraction_range'][1]:.2f} | "
-            f"{_met(sw['sweep'] < TARGETS['sweep'])} |")
+            f"{_met(sw['sweep'], TARGETS['sweep'])} |")
     lines += [
         "", "## Derivation, compilation, start-up", "",
         "| step | whole subprocess (s) | in-process (s) | |", "|---|---:|---:|---|",
@@ -737,8 +740,8 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         f"and the Eq. 10 dynamics of all six variants) | {build['wall']:.1f} | | |",
         f"| warm: `import kneestab` + first `evaluate` of 400 samples (best of 5) | "
         f"{warm['wall']:.3f} | {warm['total']:.3f} (import {warm['import']:.3f}) | target "
-        f"< {TARGETS['warm']:g} s: {_met(warm['total'] < TARGETS['warm'])} in-process, "
-        f"{_met(warm['wall'] < TARGETS['warm'])} incl. interpreter start-up |",
+        f"< {TARGETS['warm']:g} s: {_met(warm['total'], TARGETS['warm'])} in-process, "
+        f"{_met(warm['wall'], TARGETS['warm'])} incl. interpreter start-up |",
         "", "## Simulation of one cycle (400 activation samples, CVODES, tolerances 1e-10)", "",
         "`simulate` (400 output states) and `cycle_floquet` (with forward sensitivities) on the "
         "default knee bend with Ef = 0.05 and Ee from Eq. 1; the right-hand side is the compiled "
@@ -769,9 +772,9 @@ def report(contenders, best, memory, derive, cold, warm, sweep, simulation, buil
         "synthetic subject), each once in a subprocess on this machine.", "",
         "| command | wall time (s) | target | |", "|---|---:|---|---|",
         f"| `kneestab compare --out <tmp>` | {runs['compare']:.0f} | < {TARGETS['compare']:g} s "
-        f"| {_met(runs['compare'] < TARGETS['compare'])} |",
+        f"| {_met(runs['compare'], TARGETS['compare'])} |",
         f"| `kneestab demo --out <tmp>` | {runs['demo']:.0f} | < {TARGETS['demo']:g} s | "
-        f"{_met(runs['demo'] < TARGETS['demo'])} |",
+        f"{_met(runs['demo'], TARGETS['demo'])} |",
         "", f"Benchmark wall time: {elapsed:.0f} s.", "",
     ]
     return "\n".join(lines)
