@@ -1,13 +1,19 @@
 """The compile cache: each variant's generated C built once per machine into a per-user folder.
 
 Each variant's C (``generated/<variant>.c``, its vector form ``<variant>_vector.c``) and the
-batch driver ``csrc/batch.c`` are compiled with the system C compiler on first use of the variant, once, into a per-user cache
-(``KNEESTAB_CACHE``, default ``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources,
-the compiler and its version, the flags, the instruction set the compiler targets (the
-library is built for the machine the cache lives on), CasADi's version and the platform. A file lock lets
-one process compile while concurrent first users wait; the library is written under a
-temporary name and moved into place atomically, its SHA-256 written last, and a library whose
-digest does not match is rebuilt rather than loaded.
+batch driver ``csrc/batch.c`` are compiled with the system C compiler on first use of the
+variant, once, into a per-user cache (``KNEESTAB_CACHE``, default
+``$XDG_CACHE_HOME/kneestab``). The cache key covers the sources, the compiler and its
+version, the flags, the instruction set the compiler targets (the library is built for the
+machine the cache lives on), CasADi's version and the platform. A file lock lets one process
+compile while concurrent first users wait; the library is written under a temporary name and
+moved into place atomically, its SHA-256 written last, and a library whose digest does not
+match is rebuilt rather than loaded.
+
+A loaded library runs inside the process, so the folder, the library and its digest must
+belong to this user (or root) and be writable by nobody else (``untrusted``): a cache folder
+that fails is refused with a KernelError saying how to fix it, and the predictable temporary
+fallback ``<tmp>/kneestab-cache-<uid>`` is replaced by a fresh private folder.
 """
 from __future__ import annotations
 
@@ -15,6 +21,7 @@ import functools
 import hashlib
 import os
 import platform
+import stat
 import subprocess
 import sys
 import tempfile
@@ -58,30 +65,91 @@ def cache_dir() -> Path:
     return Path(base) / "kneestab"
 
 
+def untrusted(path: Path) -> str | None:
+    """Why ``path`` (a cache folder, a library or its digest) must not be trusted, or None:
+    it must belong to this user (or root) and be writable by nobody else, the rule ssh and
+    pip apply, since whoever can write there can plant a library that kneestab would load
+    and run. A symbolic link is judged by what it points to. Always None where there are no
+    user ids (Windows)."""
+    if not hasattr(os, "getuid"):
+        return None
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        return f"{path} cannot be examined ({exc.strerror or exc})"
+    uid = os.getuid()
+    if st.st_uid not in (uid, 0):
+        return f"{path} belongs to another user (uid {st.st_uid}; you are uid {uid})"
+    writable = [who for who, bit in (("its group", stat.S_IWGRP), ("everyone", stat.S_IWOTH))
+                if st.st_mode & bit]
+    if writable:
+        return f"{path} is writable by {' and '.join(writable)} (mode {st.st_mode & 0o777:o})"
+    return None
+
+
+def _refused(cache: Path, why: str) -> KernelError:
+    mine = hasattr(os, "getuid") and cache.stat().st_uid == os.getuid()
+    fix = (f"remove it (rm -r {cache}; kneestab rebuilds it) or, if you trust what is in it, "
+           f"make it private (chmod go-w {cache})" if mine else
+           "set KNEESTAB_CACHE to a folder of your own")
+    return KernelError(f"kneestab will not use the cache folder {cache}: {why}, so another "
+                       f"user could plant a library there that kneestab would load; {fix}")
+
+
+_private: list[Path] = []   # this process's fresh private fallback folder, once made
+
+
 def _temporary_cache() -> Path:
+    """``<tmp>/kneestab-cache-<uid>``, made private (0700) if it does not exist. That name is
+    predictable in a world-writable folder: if it exists and is not this user's private
+    folder, a fresh private one (``mkdtemp``) instead, with one warning, never the planted one.
+    """
     uid = os.getuid() if hasattr(os, "getuid") else os.getlogin()
-    return Path(tempfile.gettempdir()) / f"kneestab-cache-{uid}"
+    path = Path(tempfile.gettempdir()) / f"kneestab-cache-{uid}"
+    try:
+        path.mkdir(mode=0o700)
+    except OSError:   # it exists (or cannot be made): judged below
+        pass
+    why = untrusted(path) if path.is_dir() else f"{path} cannot be made"
+    if why is None:
+        return path
+    if not _private:
+        _private.append(Path(tempfile.mkdtemp(prefix="kneestab-cache-")))
+        warnings.warn(f"kneestab: not using {path} ({why}); compiled kernels go to the new "
+                      f"private folder {_private[0]} (set KNEESTAB_CACHE to keep them)",
+                      BackendWarning, stacklevel=5)
+    return _private[0]
 
 
 def _writable_cache() -> Path:
-    """The cache folder, created if needed; a temporary one (with a warning) if it cannot
-    be written, e.g. a read-only home."""
+    """The cache folder, created private if needed, refused (KernelError) if someone else
+    could write to it; a temporary one (with a warning) if it cannot be written, e.g. a
+    read-only home."""
     cache = cache_dir()
     try:
-        cache.mkdir(parents=True, exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True, mode=0o700)
+    except OSError as exc:
+        return _fallback(cache, exc)
+    why = untrusted(cache)
+    if why is not None:
+        raise _refused(cache, why)
+    try:
         probe = tempfile.NamedTemporaryFile(dir=cache, prefix=".probe-")
         probe.close()
         return cache
     except OSError as exc:
-        fallback = _temporary_cache()
-        if fallback == cache:
-            raise KernelError(f"no writable cache folder for compiled kernels ({cache}: "
-                              f"{exc.strerror or exc})") from exc
-        warnings.warn(f"kneestab: cache folder {cache} is not writable ({exc.strerror or exc});"
-                      f" compiled kernels go to {fallback} (set KNEESTAB_CACHE to choose)",
-                      BackendWarning, stacklevel=4)
-        fallback.mkdir(parents=True, exist_ok=True, mode=0o700)
-        return fallback
+        return _fallback(cache, exc)
+
+
+def _fallback(cache: Path, exc: OSError) -> Path:
+    fallback = _temporary_cache()
+    if fallback == cache:
+        raise KernelError(f"no writable cache folder for compiled kernels ({cache}: "
+                          f"{exc.strerror or exc})") from exc
+    warnings.warn(f"kneestab: cache folder {cache} is not writable ({exc.strerror or exc});"
+                  f" compiled kernels go to {fallback} (set KNEESTAB_CACHE to choose)",
+                  BackendWarning, stacklevel=5)
+    return fallback
 
 
 class _FileLock:
@@ -108,11 +176,13 @@ def _digest_file(path: Path) -> str:
 
 
 def _intact(target: Path) -> bool:
-    """A cached library is used only if it matches the SHA-256 recorded when it was built:
-    a truncated or overwritten file is never loaded."""
+    """A cached library is used only if it and its digest are trusted (``untrusted``) and it
+    matches the SHA-256 recorded when it was built: a truncated or overwritten file is never
+    loaded, nor one another user could have written."""
     sidecar = target.with_name(target.name + ".sha256")
     try:
-        return target.exists() and sidecar.read_text().strip() == _digest_file(target)
+        return (target.exists() and untrusted(target) is None and untrusted(sidecar) is None
+                and sidecar.read_text().strip() == _digest_file(target))
     except OSError:
         return False
 
@@ -182,7 +252,7 @@ def build_library(artefacts: Artefacts, variant: str,
     stem = variant if part == "kernels" else f"{variant}-{part}"
     name = f"kneestab-{stem}-{digest}{'.dll' if sys.platform == 'win32' else '.so'}"
     cache = cache_dir()
-    if _intact(cache / name):  # the common case: no lock, no writing
+    if untrusted(cache) is None and _intact(cache / name):  # the common case: no lock, no writing
         return cache / name
     cache = _writable_cache()
     target = cache / name
@@ -205,6 +275,8 @@ def build_library(artefacts: Artefacts, variant: str,
                 raise KernelError("compiling the kernels failed:\n" + out.stderr[-4000:])
             sidecar_tmp = Path(tmp, "digest")
             sidecar_tmp.write_text(_digest_file(lib_tmp) + "\n")
+            os.chmod(lib_tmp, 0o755)   # writable by this user alone, whatever the umask
+            os.chmod(sidecar_tmp, 0o644)
             # atomic: nobody sees half a file; the digest last, so a library without its
             # digest (a crash in between) is rebuilt rather than trusted
             os.replace(lib_tmp, target)
