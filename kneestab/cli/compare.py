@@ -12,11 +12,12 @@ from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 LABEL = "compare"
 #: measured on the project's 2-core machine with the defaults (600 samples, all four
-#: variants): 6.1 min in all on an idle machine, 5.4 min of it the Floquet optima (11.3 min
-#: in a run while the machine was shared) (README)
-NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on an idle 2-core "
-                   "machine at 600 samples: 28 s for HJ bi, 45 s HJ mono, 100 s MCR mono, "
-                   "2.5 min MCR bi, 5.4 of the comparison's 6.1 min; without it under 1 min)")
+#: variants, 2026-12-17, the machine shared): 5.1 min in one process, 4.7 min of it the
+#: Floquet optima; 3.2 min with two workers
+NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on a 2-core machine at "
+                   "600 samples: 23 s for HJ bi, 34 s HJ mono, 83 s MCR mono, 140 s MCR bi, "
+                   "89 %% of the work; the comparison takes about 3 min on two cores with "
+                   "it, under 1 min without)")
 #: the columns of --trajectory, with their units
 TRAJECTORY_COLUMNS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
 

@@ -432,7 +432,7 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
     jobs = [(f"{v.label} ({i}/{len(variants)})", v) for i, v in enumerate(variants, 1)]
     if workers is None:
-        workers = min(len(variants), len(os.sched_getaffinity(0))) if dynamics else 1
+        workers = min(len(variants), _cores()) if dynamics else 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer or None, got {workers!r}")
     if workers > 1 and len(variants) > 1:
@@ -475,6 +475,13 @@ def _variant_studies(model, result, which: str, plan: Steps, t, X, V, FG, *, swe
         plan.start(f"{label} sensitivities", f"{which}: sensitivities of max Re lambda")
         sensitivity = stability_sensitivities(model, X, V, FG, t=t, cyclic=True)
     return found, study, sensitivity
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def _rebuild(cls, state: dict):
@@ -560,13 +567,17 @@ def _in_workers(jobs, workers: int, plan: Steps, t, X, V, FG, **options) -> None
             futures[pool.submit(_worker, i, v.knee, v.flexor, params, which, parts[which],
                                 t, X, V, FG, options)] = i
         pending = set(futures)
-        while pending:
-            finished, pending = wait(pending, timeout=0.0 if queue is not None else None,
-                                     return_when=FIRST_COMPLETED)
-            for f in finished:
-                v = jobs[futures[f]][1]
-                v.sweeps, v.cycle, v.sensitivity = f.result()
-            drain(0.2)
+        try:
+            while pending:
+                finished, pending = wait(pending, timeout=0.0 if queue is not None else None,
+                                         return_when=FIRST_COMPLETED)
+                for f in finished:
+                    v = jobs[futures[f]][1]
+                    v.sweeps, v.cycle, v.sensitivity = f.result()
+                drain(0.2)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)   # the variants not started
+            raise
     drain(0.0)
 
 

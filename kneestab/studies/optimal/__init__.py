@@ -55,11 +55,14 @@ derivatives match finite differences.
 Cost: a Floquet solve is dominated by CVODES on the variational equation (expanded to SX):
 about 0.05 s per evaluation of ``Phi`` and 0.35 s per gradient of the Jury constraints (two
 adjoint sweeps) on one core, nearly independent of the number of samples and knots. Measured
-in ``kneestab compare`` (``kneestab.knee_bend(600)``, 20 knots, a 2-core machine shared with
-other work): 36 s for HJ bi, 52 s HJ mono, 115 s MCR mono, 419 s MCR bi (restarts included;
-``timings`` records build, solve and verification; ``comparison.FLOQUET_COST`` keeps these
-as progress weights); on the MCR variants it may also stop without a solution, which is
-reported. The frozen-time problems take milliseconds.
+in ``kneestab compare`` (``kneestab.knee_bend(600)``, 20 knots, a 2-core machine, one
+process, 2026-12-17): 23 s for HJ bi (69 IPOPT iterations), 34 s HJ mono (105), 83 s MCR
+mono (54), 140 s MCR bi (108, one restart); restarts included; ``timings`` records build,
+solve and verification; ``comparison.FLOQUET_COST`` keeps these as progress weights; on the
+MCR variants it may also stop without a solution, which is reported. Where it stops is
+sensitive to the last digits: a change of the kernels' results by 1e-15 (rounding) moved
+HJ bi's optimum from J = 0.1278 s to another local one, 0.1173 s. The frozen-time problems
+take milliseconds.
 
 Errors: bad input raises ``kneestab.InputError``; an empty frozen-time region raises
 ``InfeasibleError``; a solver that stops without converging returns a result with

@@ -27,10 +27,11 @@ from kneestab.studies.optimal.results import (
 )
 
 #: measured cost in seconds of the steps of :func:`effort_comparison` (``kneestab compare``,
-#: default knee bend, 600 samples, 2-core machine, 2026-12), the progress weights; the
-#: Floquet optimum per variant (the others: their mean), it is 90 % of the comparison's time
-COST = {"paper minimum": 0.1, "frozen-time optimum": 0.1, "Floquet optimum": 155.0}
-FLOQUET_COST = {"hinge_mono": 52.0, "hinge_bi": 36.0, "mcr_mono": 115.0, "mcr_bi": 419.0}
+#: default knee bend, 600 samples, 2-core machine, one process, 2026-12-17), the progress
+#: weights and the order in which ``compare``'s workers take the variants; the Floquet
+#: optimum per variant (the others: their mean), 89 % of the comparison's work
+COST = {"paper minimum": 0.1, "frozen-time optimum": 0.1, "Floquet optimum": 70.0}
+FLOQUET_COST = {"hinge_mono": 34.0, "hinge_bi": 23.0, "mcr_mono": 83.0, "mcr_bi": 140.0}
 
 
 def steps(variant: str | None = None) -> list[tuple[str, float]]:
