@@ -1,8 +1,18 @@
 """Trial CSV files: reading knee-bend, leg-press and EMG (MVC) recordings, and writing them.
 
 CSV: comma-separated, one header row of column names; ``# key: value`` comment lines before it
-are metadata (numbers parsed as int or float, ``true``/``false`` as bool, everything else kept
-as text; other ``#`` lines are free comments). Blank lines are skipped.
+are metadata (numbers parsed as int or float, ``true``/``false`` as bool, a JSON string
+``"..."`` as its text, everything else kept as text; other ``#`` lines are free comments).
+Blank lines are skipped.
+
+Metadata text that another program could misread is written as a JSON string
+(:func:`metadata_text`): text with a line break, a control character, a comma, a semicolon, a
+tab or a double quote, text that starts with ``=``, ``+``, ``-`` or ``@`` (a spreadsheet
+formula), text with spaces at its ends, and text that would read back as a number or a bool.
+In that string the comma and the semicolon are ``\u002c`` and ``\u003b``, so the line stays
+one line and, in a spreadsheet splitting at commas, semicolons or tabs, one cell, and that cell
+starts with ``#``: a trial's metadata (its name, a lab's notes) can neither add rows or cells
+to the file nor become a formula. ``read_table`` reads the text back as it was written.
 
 * knee bend: ``time`` (s); ``leg_extension`` (m) *or* the markers ``hip_x, hip_z, ankle_x,
   ankle_z`` (m, z vertical; X = hip-ankle distance in the x-z plane; ``leg_extension`` wins if
@@ -23,7 +33,9 @@ kinds), ``write_emg_csv``; every file is written atomically. Problems raise
 from __future__ import annotations
 
 import csv
+import json
 import math
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -87,7 +99,7 @@ def read_table(path) -> _Table:
                     if key in metadata:
                         raise TrialError(f"metadata {key!r} given twice (first on line "
                                          f"{meta_lines[key]})", file=path, line=number)
-                    metadata[key] = parse_value(value)
+                    metadata[key] = metadata_value(value)
                     meta_lines[key] = number
                 continue
             try:
@@ -348,6 +360,59 @@ def read_emg_csv(path) -> EmgRecording:
     return EmgRecording(name_from(table.path, table.metadata), t, emg, metadata, source)
 
 
+# --- metadata text ----------------------------------------------------------------------------
+#: text that must be written as a JSON string: a line break or control character (one line
+#: becomes several), a cell separator (comma, semicolon, tab), a quote, a formula's first
+#: character; see the module docstring
+_QUOTED = re.compile(r'[\x00-\x1f\x7f\x85\u2028\u2029,;"]|^[=+\-@\s]|\s$')
+
+
+def metadata_text(value: str) -> str:
+    """The text of a metadata value as written after ``# key: ``: ``value`` itself where it
+    reads back as the same text and no program can take it for more cells, lines or a
+    formula; else a JSON string of it whose commas and semicolons are ``\\u`` escapes.
+
+    Parameters
+    ----------
+    value : str
+        The metadata text (e.g. a trial's name).
+
+    Returns
+    -------
+    str
+        One line without a comma or semicolon; :func:`metadata_value` of it is ``value``.
+    """
+    value = str(value)
+    if value and not _QUOTED.search(value) and parse_value(value) == value \
+            and isinstance(parse_value(value), str):
+        return value
+    text = json.dumps(value, ensure_ascii=False)
+    for char in ",;\x85\u2028\u2029":
+        text = text.replace(char, f"\\u{ord(char):04x}")
+    return text
+
+
+def metadata_value(text: str):
+    """A metadata value from the text after ``# key: ``: a JSON string (as
+    :func:`metadata_text` writes it) as its text, else ``parse_value`` (int, float, bool or
+    the text)."""
+    if len(text) >= 2 and text.startswith('"') and text.endswith('"'):
+        try:
+            value = json.loads(text)
+        except ValueError:
+            value = None
+        if isinstance(value, str):
+            return value
+    return parse_value(text)
+
+
+def _quoted_texts(metadata: dict) -> dict:
+    """``metadata`` with every text value (in nested dicts too) as :func:`metadata_text`."""
+    return {key: _quoted_texts(value) if isinstance(value, dict)
+            else metadata_text(value) if isinstance(value, str) else value
+            for key, value in metadata.items()}
+
+
 # --- CSV writing ------------------------------------------------------------------------------
 def _fmt(precision):
     if precision is None:
@@ -360,7 +425,8 @@ def _fmt(precision):
 
 def _write_table(path, comment, metadata, columns: dict, precision, skip_arrays) -> Path:
     fmt = _fmt(precision)
-    lines = [f"# {comment}", *metadata_lines(metadata, skip_arrays), ",".join(columns)]
+    lines = [f"# {comment}", *metadata_lines(_quoted_texts(metadata), skip_arrays),
+             ",".join(columns)]
     data = [a.tolist() for a in columns.values()]
     lines.extend(",".join(fmt(v) for v in row) for row in zip(*data))
     return atomic_write_text(path, "\n".join(lines) + "\n")
@@ -372,7 +438,9 @@ def write_csv(trial, path, *, precision: int | None = None,
 
     ``precision=None`` writes the shortest text that reads back to the identical float;
     an integer writes that many significant digits. Metadata are written as ``# key: value``
-    (numbers and text; nested dicts as dotted keys, read back flat; None left out). Array or
+    (numbers and text; nested dicts as dotted keys, read back flat; None left out; text that
+    could add lines or cells or start a formula as a JSON string, :func:`metadata_text`,
+    read back as written). Array or
     list values are an error, or left out with ``skip_arrays=True``. Knee bends are written
     with ``leg_extension`` (not markers)."""
     if isinstance(trial, KneeBendTrial):

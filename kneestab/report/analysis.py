@@ -11,6 +11,7 @@ from kneestab.core import Model
 from kneestab.core.plausibility import Plausibility
 from kneestab.report import style
 from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
+from kneestab.report.escape import figure_text, markdown_text
 from kneestab.report.figures import activation_axes, plot_activation, subplots, trajectory_figure
 from kneestab.report.samples import write_samples_csv
 from kneestab.report.style import styled
@@ -63,7 +64,7 @@ def _verdict(d: dict) -> str:
     s, cyc = d["stability"], d["cycles"]["count"]
     warned = len(d["warnings"])
     return (f"Stable and feasible over {s['fraction_stable_and_feasible']:.0%} of the trial "
-            f"{d['inputs']['trial']} (minimal activations, knee={d['model']['knee']}, "
+            f"{markdown_text(d['inputs']['trial'])} (minimal activations, knee={d['model']['knee']}, "
             f"flexor={d['model']['flexor']}; max Re λ {s['max_real_eigenvalue']:.3g} 1/s"
             f"{_knee(d)}); {cyc} cycle{'s' if cyc != 1 else ''}, {warned} "
             f"warning{'s' if warned != 1 else ''}.")
@@ -77,11 +78,12 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
              f"(markers), {inp['cutoff_force_hz']:g} Hz (force).", ""]
     if inp.get("read_as"):
         lines += ["How the trial was read:", ""]
-        lines += [f"- {READ_AS.get(k, k)}: {v}" for k, v in inp["read_as"].items()
+        lines += [f"- {markdown_text(READ_AS.get(k, k))}: {markdown_text(v)}"
+                  for k, v in inp["read_as"].items()
                   if v not in ("", None)]
         lines.append("")
     if d["warnings"]:
-        lines += ["## Warnings", ""] + [f"- {w}" for w in d["warnings"]] + [""]
+        lines += ["## Warnings", ""] + [f"- {markdown_text(w)}" for w in d["warnings"]] + [""]
     fc = d["force_consistency"]
     lines += ["## Inputs", "",
               f"FG against m(Ẍ + g): RMS {fc['rms']:.3g} N ({100 * fc['relative']:.2g} % of body "
@@ -99,15 +101,15 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
         lines += [f"{cyc['count']} cycles (between successive deepest points), mean ± SD:", "",
                   "| quantity | mean | SD | n |", "|---|---:|---:|---:|"]
         for name, ms in cyc["mean_sd"].items():
-            lines.append(f"| {name} | {ms['mean']:.4g} | {ms['sd']:.2g} | {ms['n']} |")
+            lines.append(f"| {markdown_text(name)} | {ms['mean']:.4g} | {ms['sd']:.2g} | {ms['n']} |")
         lines.append("")
     if d["emg"]["agreement"]:
         lines += ["## Predicted activation vs EMG", "",
                   "| muscle | group | normalised as | samples used | r | RMS difference | "
                   "best lag (ms) | r at best lag |", "|---|---|---|---:|---:|---:|---:|---:|"]
         for a in d["emg"]["agreement"]:
-            lines.append(f"| {a['muscle']} | {a['group']} | "
-                         f"{d['emg']['normalisation'][a['muscle']]} | "
+            lines.append(f"| {markdown_text(a['muscle'])} | {markdown_text(a['group'])} | "
+                         f"{markdown_text(d['emg']['normalisation'][a['muscle']])} | "
                          f"{a['fraction_defined']:.0%} | {a['pearson_r']:.2f} | "
                          f"{a['rms_difference']:.3f} | {1000 * a['best_lag']:.0f} | "
                          f"{a['r_at_best_lag']:.2f} |")
@@ -117,7 +119,7 @@ def _markdown(d: dict, *, command: str | None = None, formats=None) -> str:
     knee, flexor = d["model"]["knee"], d["model"]["flexor"]
     table = values_table({"value": d["model"]["parameters"]},
                          Model(knee, flexor).parameter_info)
-    return document(f"kneestab analyze: {inp['trial']}", _verdict(d), "\n".join(lines),
+    return document(f"kneestab analyze: {markdown_text(inp['trial'])}", _verdict(d), "\n".join(lines),
                     _figures(d), table, command=command, formats=formats)
 
 
@@ -135,10 +137,10 @@ def emg_figure(result, percent_mvc: dict, agreements: list, title=None):
                         label=f"predicted {name} (minimal, feasible)")
         for a, colour in zip((a for a in agreements if a.group == group), style.CYCLE):
             plot_activation(ax, t, percent_mvc[a.muscle] / 100, color=colour, lw=0.8,
-                            label=f"EMG {a.muscle} (1 = 100 % MVC): {a}")
+                            label=figure_text(f"EMG {a.muscle} (1 = 100 % MVC): {a}"))
         ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     axes[1].set_xlabel("t (s)")
-    fig.suptitle(title or "Predicted activation vs normalised EMG")
+    fig.suptitle(figure_text(title) if title else "Predicted activation vs normalised EMG")
     return fig
 
 
@@ -180,7 +182,8 @@ def write_report(analysis, out, *, formats=None, command: str | None = None
     ``command``: the command line that made the report, said in it."""
     m = analysis.model
     figures = {"trajectory": trajectory_figure(
-                   analysis.result, f"{analysis.trial.name}: knee={m.knee}, flexor={m.flexor}"),
+                   analysis.result,
+                   f"{figure_text(analysis.trial.name)}: knee={m.knee}, flexor={m.flexor}"),
                "force_consistency": consistency_figure(analysis.kinematics)}
     if analysis.agreements:
         figures["emg"] = emg_figure(analysis.result, analysis.emg_percent, analysis.agreements)

@@ -24,8 +24,9 @@ from pathlib import Path
 from kneestab._files import atomic_write_json, atomic_write_text
 from kneestab.config import VERSION
 from kneestab.errors import InputError
+from kneestab.report.escape import markdown_code
 from kneestab.report.figures import save_figure
-from kneestab.report.html import markdown_to_html
+from kneestab.report.html import markdown_to_html, unescape
 from kneestab.report.style import DPI  # resolution of report figures (PNG), one home
 
 #: the figure formats a report can be written in; the first is the default
@@ -109,7 +110,7 @@ def document(title: str, verdict: str, body: str, figures: Mapping[str, str],
         lines += [parameters_note, ""] if parameters_note else []
         lines += [parameters, ""]
     who = made_by(command)
-    how = f"`{command}`" if command else who["command"]
+    how = markdown_code(command) if command else who["command"]
     lines += ["## Made by", "", f"{how} with kneestab {who['kneestab_version']}.", ""]
     return "\n".join(lines)
 
@@ -152,6 +153,6 @@ def write_bundle(out, name: str, data: dict, markdown: str, figures: dict, *,
     md = atomic_write_text(out / f"{name}.md", markdown)
     first = next((line[2:] for line in markdown.splitlines() if line.startswith("# ")), name)
     page = atomic_write_text(out / f"{name}.html",
-                             markdown_to_html(markdown, images, title=title or first))
+                             markdown_to_html(markdown, images, title=title or unescape(first)))
     js = atomic_write_json(out / f"{name}.json", {**data, "made_by": made_by(command)})
     return {"json": js, "markdown": md, "html": page, **figure_paths}

@@ -15,6 +15,7 @@ from kneestab.core.parameter_space import BOX, DEG, DERIVED_BANDS
 from kneestab.core.plausibility import BANDS
 from kneestab.report import style
 from kneestab.report.bundle import FORMATS, document, write_bundle
+from kneestab.report.escape import figure_text, markdown_text
 from kneestab.report.figures import subplots
 from kneestab.studies.explore.analysis import label
 from kneestab.studies.explore.screen import STATUS, TIER_CODES
@@ -48,7 +49,7 @@ def fraction_figure(analysis):
                       f"{s['screened']}")
     ax.set_xlabel("fraction of the cycle stable and feasible (1)")
     ax.set_ylabel("parameter sets")
-    ax.set_title(f"{study.name}: {analysis.sets} sets, tier {study.tier} and above")
+    ax.set_title(f"{figure_text(study.name)}: {analysis.sets} sets, tier {study.tier} and above")
     ax.legend(loc="upper right", frameon=False)
     return fig
 
@@ -270,7 +271,7 @@ def _markdown(analysis, command) -> str:
             lines += [f"**{label(variant)}**, fraction stable and feasible "
                       f"({per['unscreened_share']:.0%} of the points unscreened, counted 0): "
                       + ", ".join(f"{n} {indices[n][key]:.2f}" for n in ranked), ""]
-    return document(f"Parameter-space study: {study.name}", analysis.statement(),
+    return document(f"Parameter-space study: {markdown_text(study.name)}", analysis.statement(),
                     "\n".join(lines), _captions(analysis), None, command=command)
 
 

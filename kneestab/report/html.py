@@ -36,27 +36,59 @@ _HEADING = re.compile(r"^(#{1,6})\s+(.*)$")
 _ALIGN = {"left": "", "right": ' style="text-align:right"', "center": ' style="text-align:center"'}
 
 
+#: a backslash escape (any ASCII punctuation, as CommonMark) or a code span
+_TOKEN = re.compile(r"\\([!-/:-@\[-`{-~])|`([^`]+)`")
+_HOLE = re.compile("\x00(\\d+)\x00")
+
+
 def inline(text: str) -> str:
-    """One line of Markdown as HTML: escaped, with ```code```, ``**bold**`` and ``*em*``."""
-    parts = re.split(r"(`[^`]+`)", text)
-    out = []
-    for part in parts:
-        if len(part) > 1 and part.startswith("`") and part.endswith("`"):
-            out.append(f"<code>{html.escape(part[1:-1])}</code>")
-            continue
-        s = html.escape(part.replace("\\|", "|"))
-        s = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
-        s = re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"<em>\1</em>", s)
-        out.append(s)
-    return "".join(out)
+    """One line of Markdown as HTML: escaped, with ```code```, ``**bold**``, ``*em*`` and
+    backslash escapes (``\\X`` shows X as text, never as markup: what
+    ``kneestab.report.escape.markdown_text`` writes)."""
+    pieces: list[str] = []
+
+    def hole(match) -> str:
+        char, code = match.group(1), match.group(2)
+        pieces.append(html.escape(char) if char is not None
+                      else f"<code>{html.escape(code)}</code>")
+        return f"\x00{len(pieces) - 1}\x00"
+
+    s = _TOKEN.sub(hole, text.replace("\x00", "\ufffd"))
+    s = html.escape(s)
+    s = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
+    s = re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"<em>\1</em>", s)
+    return _HOLE.sub(lambda m: pieces[int(m.group(1))], s)
+
+
+def unescape(text: str) -> str:
+    """The text a line of Markdown shows, without markup (an image's ``alt``): backslash
+    escapes resolved, code spans' backticks dropped."""
+    return _TOKEN.sub(lambda m: m.group(1) if m.group(1) is not None else m.group(2), text)
 
 
 def _cells(line: str) -> list[str]:
-    """The cells of a pipe-table row (``\\|`` is a literal bar inside a cell)."""
+    """The cells of a pipe-table row: split at each bar not escaped by a backslash (``\\|``
+    is a literal bar inside a cell; ``\\\\`` a literal backslash)."""
     body = line.strip()
-    body = body[1:] if body.startswith("|") else body
-    body = body[:-1] if body.endswith("|") and not body.endswith("\\|") else body
-    return [c.strip() for c in re.split(r"(?<!\\)\|", body)]
+    cells, cell, i, closed = [], [], 0, False
+    while i < len(body):
+        char = body[i]
+        closed = char == "|"
+        if char == "\\" and i + 1 < len(body):
+            cell.append(body[i:i + 2])
+            i += 2
+            continue
+        if closed:
+            cells.append("".join(cell))
+            cell = []
+        else:
+            cell.append(char)
+        i += 1
+    if not closed:
+        cells.append("".join(cell))
+    if body.startswith("|"):
+        cells = cells[1:]
+    return [c.strip() for c in cells]
 
 
 def _alignment(cell: str) -> str:
@@ -148,7 +180,7 @@ def markdown_to_html(markdown: str, images: Mapping[str, str] | None = None, *,
             flush()
             alt, src = m.group("alt"), m.group("src")
             img = (f'<img src="{html.escape(images[src], quote=True)}" '
-                   f'alt="{html.escape(alt, quote=True)}">' if src in images else "")
+                   f'alt="{html.escape(unescape(alt), quote=True)}">' if src in images else "")
             body.append(f"<figure>{img}<figcaption>{inline(alt)}</figcaption></figure>")
         elif not stripped:
             flush()

@@ -11,6 +11,7 @@ from kneestab.data import write_params
 from kneestab.legpress import TRIAL_PARAMETERS, parameter_info
 from kneestab.report import style
 from kneestab.report.bundle import FORMATS, document, values_table, write_bundle
+from kneestab.report.escape import figure_text, markdown_text
 from kneestab.report.figures import subplots
 from kneestab.report.style import styled
 
@@ -25,7 +26,7 @@ def legpress_figure(fit, title: str | None = None):
         ax.plot(tr.t, tr.F, ".", ms=1.5, color=style.MEASURED, label="measured")
         ax.plot(tr.t, tr.F_sim, "-", color=style.CYCLE[0], lw=1.2, label="model")
         ax.set_ylabel("F (N)")
-        ax.set_title(f"{tr.name}: F, rms {tr.rms_F:.3g} N, R² {tr.r2_F:.4f}")
+        ax.set_title(f"{figure_text(tr.name)}: F, rms {tr.rms_F:.3g} N, R² {tr.r2_F:.4f}")
         ax = row[1]
         ax.plot(tr.t, tr.X, ".", ms=1.5, color=style.MEASURED)
         ax.plot(tr.t, tr.X_sim, "-", color=style.CYCLE[0], lw=1.2,
@@ -33,14 +34,14 @@ def legpress_figure(fit, title: str | None = None):
         ax.set_ylabel("X (m)")
         quality = (f"rms {tr.rms_X * 1000:.3g} mm, R² {tr.r2_X:.4f}"
                    if tr.kind == "concentric" else "isometric")
-        ax.set_title(f"{tr.name}: X, {quality}")
+        ax.set_title(f"{figure_text(tr.name)}: X, {quality}")
     for ax in axes.ravel():
         ax.set_xlabel("t (s)")
     style.figure_legend(fig)
     info = parameter_info()
     est = ", ".join(f"{k} = {v:.5g} {info[k]['unit'] if k in info else ''}".rstrip()
                     for k, v in fit.params.items())
-    fig.suptitle(title or (f"Leg-press fit ({'converged' if fit.converged else 'NOT converged'}"
+    fig.suptitle(figure_text(title) if title else (f"Leg-press fit ({'converged' if fit.converged else 'NOT converged'}"
                            f")\n{est}"))
     return fig
 
@@ -78,9 +79,10 @@ def _num(x, spec: str) -> str:
 def _verdict(d: dict) -> str:
     n = len(d["trials"])
     if not all(v is not None and math.isfinite(v) for v in d["params"].values()):
-        return f"The fit of {n} trial(s) failed ({d['message']}): there are no estimates."
+        return (f"The fit of {n} trial(s) failed ({markdown_text(d['message'])}): there are "
+                "no estimates.")
     head = (f"Converged: the estimates below fit {n} trial(s)" if d["converged"] else
-            f"NOT converged ({d['message']}): the numbers below are not a solution")
+            f"NOT converged ({markdown_text(d['message'])}): the numbers below are not a solution")
     weak = [k for k, ok in d["identifiable"].items() if not ok and k not in d["held"]]
     return (head + (f"; held at their start values (not estimated): {', '.join(d['held'])}"
                     if d["held"] else "")
@@ -106,13 +108,13 @@ def _markdown(d: dict, estimated: bool, *, command: str | None = None, formats=N
              "position RMS (mm) | position R² |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for t in d["trials"]:
         iso = t["kind"] == "isometric"
-        lines.append(f"| {t['name']} | {t['kind']} | {t['samples']} | {t['load_mass']:g} | "
+        lines.append(f"| {markdown_text(t['name'])} | {markdown_text(t['kind'])} | {t['samples']} | {t['load_mass']:g} | "
                      f"{_num(t['rms_F'], '.3g')} | {_num(t['r2_F'], '.4f')} | "
                      + ("— (held)" if iso else _num(1000 * t["rms_X"], ".3g")) + " | "
                      + ("—" if iso else _num(t["r2_X"], ".4f")) + " |")
     lines.append("")
     if d["notes"]:
-        lines += ["## Notes", ""] + [f"- {n}" for n in d["notes"]] + [""]
+        lines += ["## Notes", ""] + [f"- {markdown_text(n)}" for n in d["notes"]] + [""]
     lines += ["The estimates are in parameters.toml, readable by `kneestab analyze --params`."
               if estimated else "The fit failed: no parameters.toml is written.", ""]
     info = {k: v for k, v in parameter_info().items() if k not in TRIAL_PARAMETERS}
