@@ -25,10 +25,21 @@ def add_arguments(parser) -> None:
                         "interrupted study run again into it resumes")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the rows of another study stored in --out")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run on the Dask cluster of this scheduler (tcp://host:8786; "
-                        "e.g. dask-jobqueue's cluster.scheduler_address) instead of a local "
-                        "one")
+    parser.add_argument("--scheduler", metavar="ADDRESS", nargs="?", const="",
+                        help="run on the Dask cluster of this scheduler (tls://host:8786 or "
+                        "tcp://host:8786; e.g. dask-jobqueue's cluster.scheduler_address) "
+                        "instead of a local one; with no ADDRESS, the study file's "
+                        "[scheduler] address. A scheduler is trusted code execution in both "
+                        "directions (its workers run what this sends, this unpickles what "
+                        "they return): use only a cluster you trust, and TLS across machines")
+    tls = parser.add_argument_group("TLS to the scheduler (distributed.Security; tls:// "
+                                    "addresses need them, default: the study file's "
+                                    "[scheduler] table)")
+    tls.add_argument("--tls-ca-file", metavar="PEM",
+                     help="the CA that signed the cluster's certificates")
+    tls.add_argument("--tls-cert", metavar="PEM", help="this client's certificate")
+    tls.add_argument("--tls-key", metavar="PEM",
+                     help="this client's private key (unless inside --tls-cert)")
     parser.add_argument("--workers", type=int,
                         help="worker processes of the local cluster (default: one per core)")
     parser.add_argument("--no-dashboard", action="store_true",
@@ -74,7 +85,40 @@ variant = "mcr_bi"
 tier = "B"
 maxiter = 40
 popsize = 12
+
+# [scheduler]        # used with `--scheduler` (no address); paths relative to this file
+# address = "tls://head-node:8786"
+# tls_ca_file = "certs/ca.pem"
+# tls_client_cert = "certs/client.pem"
+# tls_client_key = "certs/client-key.pem"
 """
+
+
+def scheduler_of(args, study):
+    """The ``Remote`` to run on (``--scheduler``, ``--tls-*``, the study's ``[scheduler]``),
+    or None for a local cluster."""
+    from kneestab.errors import InputError
+    from kneestab.studies.explore.run import remote
+    table = study.scheduler
+    given = {"tls_ca_file": args.tls_ca_file, "tls_client_cert": args.tls_cert,
+             "tls_client_key": args.tls_key}
+    given = {k: v for k, v in given.items() if v is not None}
+    address = args.scheduler
+    if address is None:
+        if given:
+            raise InputError("--tls-ca-file, --tls-cert and --tls-key are for --scheduler "
+                             "tls://host:port")
+        if table is not None and table.address:
+            note(f"explore: the study file names the scheduler {table.address}; running on "
+                 "a local cluster (give --scheduler to use it)")
+        return None
+    if address == "":
+        if table is None or not table.address:
+            raise InputError("--scheduler without an address takes the study file's "
+                             "[scheduler] address, and it has none: give --scheduler "
+                             "tls://host:port")
+        address = table.address
+    return remote(address, **(given or (table.tls if table is not None else {})))
 
 
 def run(args) -> int:
@@ -98,11 +142,12 @@ def run(args) -> int:
                          "--report-only to report what --out holds")
     else:
         study = read_study(args.study)
-    if args.workers is not None and args.scheduler:
+    if args.workers is not None and args.scheduler is not None:
         raise InputError("--workers sizes the local cluster; with --scheduler the cluster "
                          "is the scheduler's")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers {args.workers}: give at least 1")
+    scheduler = None if args.report_only else scheduler_of(args, study)
     if not args.report_only:
         if study.method == "optimise":
             from kneestab.cli._out import prepare_out
@@ -110,14 +155,14 @@ def run(args) -> int:
             from kneestab.studies.explore.optimise import optimise
             out = prepare_out(args.out, OPTIMUM_FILES, args.overwrite)
             with Progress(LABEL) as progress:
-                best = optimise(study, scheduler=args.scheduler, workers=args.workers,
+                best = optimise(study, scheduler=scheduler, workers=args.workers,
                                 dashboard=not args.no_dashboard, progress=progress)
             paths = write_optimum_report(best, out, formats=formats, command=command_line())
             print(best.statement())
             print("report: " + ", ".join(str(p) for p in paths.values()))
             return 0
         with Progress(LABEL) as progress:
-            info = explore(study, args.out, scheduler=args.scheduler, workers=args.workers,
+            info = explore(study, args.out, scheduler=scheduler, workers=args.workers,
                            dashboard=not args.no_dashboard, overwrite=args.overwrite,
                            progress=progress, stop_after=args.stop_after)
         note(f"explore: {info.computed} chunk(s) computed, {info.resumed} found stored, "

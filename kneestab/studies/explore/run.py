@@ -13,6 +13,18 @@ With no ``client`` and no ``scheduler``, a ``LocalCluster`` of one single-thread
 process per core (processes, not threads: the kernels are called from Python, which holds the
 GIL between calls) is started and stopped around the study. ``scheduler="tcp://host:8786"``
 runs on an existing cluster, e.g. one started by dask-jobqueue on SLURM or PBS (README).
+
+A scheduler address is trusted code execution in both directions: the client sends pickled
+tasks that the workers run, and the workers' results come back pickled and are unpickled here,
+so whoever runs the scheduler or a worker can run code in this process, and whoever can reach
+an open scheduler can run code on its workers. Connect only to a cluster you (or your site)
+run, and across machines use TLS: ``tls://host:8786`` with a :class:`Remote` whose
+``security`` is a ``distributed.Security`` (``remote(address, tls_ca_file=...,
+tls_client_cert=..., tls_client_key=...)``; the CLI's ``--tls-*`` options or the study file's
+``[scheduler]`` table), which requires encryption and checks both sides' certificates against
+the CA. A ``tls://`` address without certificates, or certificates with a ``tcp://`` address,
+is an error rather than a silent downgrade. What is stored is data only (``store``: Parquet and
+JSON, never a pickle).
 """
 from __future__ import annotations
 
@@ -20,6 +32,7 @@ import logging
 import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from kneestab._progress import ProgressFn, checked, report
 from kneestab.errors import InputError
@@ -55,8 +68,9 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
             _task=screen) -> RunInfo:
     """Run ``study`` into the store at ``out`` (resuming it if it holds this study).
 
-    ``client``: a ``dask.distributed.Client`` to use; else ``scheduler`` (an address) to
-    connect to; else a ``LocalCluster`` of ``workers`` processes (default: one per core).
+    ``client``: a ``dask.distributed.Client`` to use; else ``scheduler`` (an address, or a
+    :class:`Remote` with its TLS security: :func:`remote`) to connect to (trusted code
+    execution in both directions: module docstring); else a ``LocalCluster`` of ``workers`` processes (default: one per core).
     ``dashboard``: whether the local cluster serves Dask's dashboard (its link is logged and
     in ``RunInfo.dashboard``). ``stop_after``: compute at most this many chunks now (the rest
     on a later run). ``progress(done, total, message)`` counts parameter sets.
@@ -110,6 +124,80 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
                    sum(len(store.chunk_sets(i)) for i in todo))
 
 
+#: how long to wait for the scheduler (the TLS handshake included)
+CONNECT_TIMEOUT = "20s"
+#: the certificate options of a TLS connection (``distributed.Security``'s names)
+TLS_OPTIONS = ("tls_ca_file", "tls_client_cert", "tls_client_key")
+
+
+@dataclass(frozen=True)
+class Remote:
+    """A scheduler to connect to: its ``address`` and, for ``tls://``, the
+    ``distributed.Security`` to connect with (``remote`` builds both, checked)."""
+    address: str
+    security: object | None = None
+
+    @property
+    def tls(self) -> bool:
+        return self.address.startswith("tls://")
+
+
+def _scheme(address: str) -> str:
+    return address.split("://", 1)[0].lower() if "://" in address else "tcp"
+
+
+def remote(address: str, *, security=None, tls_ca_file=None, tls_client_cert=None,
+           tls_client_key=None) -> Remote:
+    """The :class:`Remote` of ``address`` with TLS from ``security`` (a
+    ``distributed.Security``) or the certificate files (CA, this client's certificate and,
+    unless inside the certificate file, its key; all PEM).
+
+    Raises ``InputError``: a ``tls://`` address without certificates, certificates with
+    another scheme, a CA without a client certificate or the other way round (Dask's TLS
+    checks both sides), a file that cannot be read.
+    """
+    if not isinstance(address, str) or not address.strip():
+        raise InputError(f"scheduler address {address!r}: give tcp://host:8786 or "
+                         "tls://host:8786")
+    address = address.strip()
+    scheme = _scheme(address)
+    files = {"tls_ca_file": tls_ca_file, "tls_client_cert": tls_client_cert,
+             "tls_client_key": tls_client_key}
+    given = {k: v for k, v in files.items() if v is not None}
+    if security is not None and given:
+        raise InputError("give the scheduler's TLS either as a distributed.Security or as "
+                         "certificate files, not both")
+    if scheme not in ("tcp", "tls"):
+        raise InputError(f"scheduler address {address}: kneestab connects over tcp:// or "
+                         "tls:// only")
+    if security is None and given:
+        for key, value in given.items():
+            path = Path(value).expanduser()
+            try:
+                with open(path, "rb"):
+                    pass
+            except OSError as exc:
+                raise InputError(f"{key} {value}: cannot read it "
+                                 f"({exc.strerror or exc})") from None
+            given[key] = str(path)
+        missing = [k for k in ("tls_ca_file", "tls_client_cert") if k not in given]
+        if missing:
+            raise InputError(f"TLS needs the CA file and this client's certificate: "
+                             f"{' and '.join(missing)} missing (--tls-ca-file, --tls-cert; "
+                             "--tls-key unless the key is inside the certificate file)")
+        from distributed import Security
+        security = Security(require_encryption=True, **given)
+    if scheme == "tls" and security is None:
+        raise InputError(f"scheduler address {address} is TLS: give the certificates "
+                         "(--tls-ca-file, --tls-cert, --tls-key, or the study file's "
+                         "[scheduler] table)")
+    if scheme == "tcp" and security is not None:
+        raise InputError(f"TLS certificates given for the unencrypted address {address}: "
+                         f"use tls://{address.split('://', 1)[-1]} (or leave the "
+                         "certificates out)")
+    return Remote(address, security)
+
+
 class connect:
     """The Dask client to run on (``explore``'s ``client``, ``scheduler``, ``workers``,
     ``dashboard``), as a context manager that closes only what it opened."""
@@ -125,12 +213,18 @@ class connect:
         import dask
         from dask.distributed import Client, LocalCluster
         if self.scheduler:
+            where = (self.scheduler if isinstance(self.scheduler, Remote)
+                     else remote(self.scheduler))
+            hint = ("; with TLS, are the CA and the certificates the cluster's?"
+                    if where.tls else "")
             try:
-                client = Client(self.scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError(f"cannot reach the Dask scheduler at {self.scheduler} "
-                                 f"({exc}); is it running? (dask scheduler, or dask-jobqueue"
-                                 "'s cluster.scheduler_address)") from None
+                client = Client(where.address, timeout=CONNECT_TIMEOUT,
+                                **({"security": where.security} if where.security else {}))
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise InputError(f"cannot reach the Dask scheduler at {where.address} "
+                                 f"({type(exc).__name__}: {exc}); is it running? (dask "
+                                 "scheduler, or dask-jobqueue's cluster.scheduler_address)"
+                                 f"{hint}") from None
             self._opened.append(client)
             return client
         n = self.workers if self.workers is not None else (os.cpu_count() or 1)

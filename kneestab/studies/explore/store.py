@@ -13,25 +13,95 @@ once. ``resume`` is "the chunks not in the store yet"; an interrupted study run 
 same study file continues where it stopped, and a different study refuses to mix into it.
 The folder is a Parquet dataset: ``pyarrow.parquet.read_table(OUT / "rows")`` or
 ``pandas.read_parquet`` read it as it is; ``read_rows`` returns it sorted by set and variant.
+
+The store holds data, never code: Parquet columns of numbers and text, and JSON. Nothing here
+unpickles (pyarrow's pickle-based ``arrow.py_extension_type`` is unregistered if an old pyarrow
+has it; a column of an extension type, or of a type the study's columns do not have, is
+refused), and a store someone else could have written to is refused before anything in it is
+read: the folder, its rows folder and each file must belong to this user (or root) and be
+writable by nobody else (``kneestab.kernels.cache.untrusted``, the compile cache's rule). The
+store's folders are made 0755 and its files 0644 whatever the umask.
 """
 from __future__ import annotations
 
 import io
 import json
+import os
 import re
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from kneestab._files import atomic_write_bytes, atomic_write_json
+from kneestab._files import jsonable
 from kneestab.config import VERSION
+from kneestab.kernels.cache import untrusted
 from kneestab.studies.explore.study import Study, StudyError, study_from_dict
 
 STUDY_FILE = "study.json"
 ROWS = "rows"
 _CHUNK = re.compile(r"chunk-(\d{6,})\.parquet")
+
+try:  # pyarrow < 14.0.1 registered an extension type that unpickles (CVE-2023-47248)
+    pa.unregister_extension_type("arrow.py_extension_type")
+except (KeyError, ValueError, pa.ArrowException):
+    pass
+
+
+def check_trusted(folder: Path, *paths: Path) -> None:
+    """``StudyError`` if the store ``folder``, its rows folder or one of ``paths`` could
+    have been written by another user (:func:`~kneestab.kernels.cache.untrusted`)."""
+    folder = Path(folder)
+    for path in (folder, folder / ROWS, *paths):
+        if path != folder and not os.path.lexists(path):
+            continue
+        why = untrusted(path)
+        if why:
+            raise StudyError(f"kneestab will not use the study folder {folder}: {why}, so "
+                             "another user could have written rows into it; make it yours "
+                             f"and private (chmod -R go-w {folder}) if you trust what is in "
+                             "it, else run the study again into a new --out")
+
+
+def _write(path: Path, data: bytes) -> Path:
+    """``data`` into ``path`` through a private temporary file and ``os.replace``: 0644."""
+    path.parent.mkdir(mode=0o755, parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _read_chunk(path: Path, columns: list[str]) -> pa.Table:
+    """One chunk file as a table of plain columns (numbers, text, dictionary-encoded text),
+    checked against the study's ``columns``; ``StudyError`` otherwise."""
+    check_trusted(path.parent.parent, path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise StudyError(f"{path} is not a readable Parquet file ({exc}); remove it (kneestab "
+                         "computes that chunk again)") from None
+    for f in table.schema:
+        t = f.type.value_type if pa.types.is_dictionary(f.type) else f.type
+        plain = (pa.types.is_integer(t) or pa.types.is_floating(t) or pa.types.is_boolean(t)
+                 or pa.types.is_string(t) or pa.types.is_large_string(t))
+        if isinstance(f.type, pa.ExtensionType) or not plain or f.metadata:
+            raise StudyError(f"{path}: column {f.name!r} is of type {f.type} (a store holds "
+                             "numbers and text only); remove the file (kneestab computes "
+                             "that chunk again)")
+    if table.column_names != list(columns):
+        raise StudyError(f"{path}: its columns are not the study's; remove the file "
+                         "(kneestab computes that chunk again)")
+    return table.replace_schema_metadata(None)
 
 
 def _chunk_name(index: int) -> str:
@@ -58,12 +128,14 @@ class Store:
         """Chunks in the store, each with the rows it should have (a file that is not,
         which only an outside hand can make, is left out: it is computed again)."""
         out = set()
+        check_trusted(self.folder)
         for path in (self.folder / ROWS).glob("chunk-*.parquet"):
             match = _CHUNK.fullmatch(path.name)
             if not match or int(match.group(1)) >= self.chunks:
                 continue
             index = int(match.group(1))
             expected = len(self.chunk_sets(index)) * len(self.study.variants)
+            check_trusted(self.folder, path)
             try:
                 rows = pq.read_metadata(path).num_rows
             except (OSError, pa.ArrowException):
@@ -77,7 +149,7 @@ class Store:
         table = pa.table({n: _arrow(rows[n]) for n in self.columns})
         buffer = io.BytesIO()
         pq.write_table(table, buffer, compression="zstd")
-        return atomic_write_bytes(self.folder / ROWS / _chunk_name(index), buffer.getvalue())
+        return _write(self.folder / ROWS / _chunk_name(index), buffer.getvalue())
 
 
 def _arrow(values: np.ndarray) -> pa.Array:
@@ -92,6 +164,8 @@ def open_store(out, study: Study, columns: list[str], total_sets: int, *,
     if it holds another study (unless ``overwrite``: then its rows are removed)."""
     folder = Path(out)
     meta_path = folder / STUDY_FILE
+    if os.path.lexists(folder):
+        check_trusted(folder, meta_path)
     meta = {"kneestab": VERSION, "digest": study.digest, "study": study.to_dict(),
             "columns": columns, "total_sets": total_sets}
     if meta_path.exists():
@@ -112,8 +186,10 @@ def open_store(out, study: Study, columns: list[str], total_sets: int, *,
         if not (folder / ROWS).exists():
             raise StudyError(f"{folder} exists and is not a study's folder; give another "
                              "--out, or --overwrite")
-    (folder / ROWS).mkdir(parents=True, exist_ok=True)
-    atomic_write_json(meta_path, meta)
+    folder.mkdir(mode=0o755, parents=True, exist_ok=True)
+    (folder / ROWS).mkdir(mode=0o755, exist_ok=True)
+    check_trusted(folder)
+    _write(meta_path, (json.dumps(jsonable(meta), indent=2, allow_nan=False) + "\n").encode())
     return Store(folder, study, columns, total_sets)
 
 
@@ -125,7 +201,9 @@ def read_rows(out) -> pa.Table:
     files = sorted((folder / ROWS).glob("chunk-*.parquet"))
     if not files:
         raise StudyError(f"{folder} holds no rows yet")
-    table = pa.concat_tables([pq.read_table(f) for f in files], promote_options="permissive")
+    columns = json.loads((folder / STUDY_FILE).read_text(encoding="utf-8"))["columns"]
+    table = pa.concat_tables([_read_chunk(f, columns) for f in files],
+                             promote_options="permissive")
     order = {v: i for i, v in enumerate(study.variants)}
     variant_rank = np.array([order[v] for v in table.column("variant").to_pylist()])
     keys = np.lexsort((variant_rank, table.column("set").to_numpy()))
@@ -135,6 +213,8 @@ def read_rows(out) -> pa.Table:
 def read_store_study(out) -> Study:
     """The study a store at ``out`` holds."""
     path = Path(out) / STUDY_FILE
+    if os.path.lexists(out):
+        check_trusted(Path(out), path)
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
         return study_from_dict(meta["study"])

@@ -32,6 +32,17 @@ A TOML file (README: Exploring the parameter space)::
     maxiter = 40
     popsize = 12
 
+    [scheduler]             # used only with `kneestab explore --scheduler` (no address)
+    address = "tls://head-node:8786"
+    tls_ca_file = "certs/ca.pem"            # relative to the study file
+    tls_client_cert = "certs/client.pem"
+    tls_client_key = "certs/client-key.pem" # unless the key is inside the certificate file
+
+The ``[scheduler]`` table says where and how to connect, not what to compute: it is not part
+of the study's digest or of the store's study.json, and kneestab connects to its address only
+when the command line asks (``--scheduler`` with no address), since a scheduler is trusted
+code execution in both directions (``kneestab.studies.explore.run``).
+
 Everything is checked before any work: unknown names (with "did you mean"), empty or inverted
 ranges, ranges outside a parameter's domain, and a box in which some variant's geometry is
 impossible at every one of a few hundred quasi-random points.
@@ -64,7 +75,9 @@ TIERS = ("A", "B", "C")
 PROBE_POINTS = 256
 _TOP_KEYS = ("name", "variants", "method", "sets", "seed", "samples", "chunk", "tier",
              "stiffness_margin", "morris_levels", "parameters", "trajectory", "metrics",
-             "optimise")
+             "optimise", "scheduler")
+#: the keys of the [scheduler] table (the certificate files as distributed.Security names them)
+SCHEDULER_KEYS = ("address", "tls_ca_file", "tls_client_cert", "tls_client_key")
 
 
 class StudyError(InputError):
@@ -94,6 +107,21 @@ class Optimise:
 
 
 @dataclass(frozen=True)
+class SchedulerTable:
+    """The study file's ``[scheduler]`` table: an address (or None) and the TLS certificate
+    files (absolute paths; None where not given)."""
+    address: str | None = None
+    tls_ca_file: str | None = None
+    tls_client_cert: str | None = None
+    tls_client_key: str | None = None
+
+    @property
+    def tls(self) -> dict[str, str]:
+        """The certificate files given, as ``remote``'s keyword arguments."""
+        return {k: v for k, v in asdict(self).items() if k != "address" and v is not None}
+
+
+@dataclass(frozen=True)
 class Study:
     """A checked study (``read_study``); ``ranges`` in sampling order."""
     name: str
@@ -110,6 +138,8 @@ class Study:
     stiffness_margin: float | None = None
     morris_levels: int = 4
     optimise: Optimise = field(default_factory=Optimise)
+    #: where to run it (not what: not in ``to_dict`` nor in the digest)
+    scheduler: SchedulerTable | None = field(default=None, compare=False)
 
     @property
     def varied(self) -> tuple[Range, ...]:
@@ -120,8 +150,11 @@ class Study:
         return {r.name: r.low for r in self.ranges if r.fixed}
 
     def to_dict(self) -> dict:
-        """JSON-ready, the input of ``study_from_dict`` (round trip)."""
-        return asdict(self)
+        """JSON-ready, the input of ``study_from_dict`` (round trip; without the
+        ``[scheduler]`` table, which says where to run, not what)."""
+        out = asdict(self)
+        out.pop("scheduler")
+        return out
 
     @property
     def digest(self) -> str:
@@ -154,7 +187,7 @@ def read_study(path) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"study file {path} is not valid TOML: {exc}") from None
     try:
-        return study_from_dict(data)
+        return study_from_dict(data, base=path.parent)
     except StudyError as exc:
         raise StudyError(f"study file {path}: {exc}") from None
 
@@ -178,8 +211,10 @@ def _choice(value, options, key: str) -> str:
     return value
 
 
-def study_from_dict(data: dict) -> Study:
-    """A ``Study`` from the parsed TOML (or ``Study.to_dict()``), checked."""
+def study_from_dict(data: dict, base=None) -> Study:
+    """A ``Study`` from the parsed TOML (or ``Study.to_dict()``), checked; ``base``: the
+    folder relative certificate paths of ``[scheduler]`` start from (default: the current
+    one)."""
     if not isinstance(data, dict):
         raise StudyError("a study is a table of keys")
     if "ranges" in data:   # Study.to_dict(): the checked form
@@ -227,12 +262,13 @@ def study_from_dict(data: dict) -> Study:
             raise StudyError(f"stiffness_margin = {margin!r} must be a number >= 0 (N/m)")
         margin = float(margin)
     optimise = _optimise(data.get("optimise", {}), variants)
+    scheduler = _scheduler(data["scheduler"], base) if "scheduler" in data else None
     ranges = _ranges(data.get("parameters", {}), data.get("trajectory", {}), variants)
     study = Study(name=str(data.get("name", "study")), variants=variants, method=method,
                   sets=sets, seed=seed, samples=samples, chunk=chunk, tier=tier,
                   ranges=ranges, floquet=floquet, zero_margin=zero_margin,
                   stiffness_margin=margin,
-                  morris_levels=levels, optimise=optimise)
+                  morris_levels=levels, optimise=optimise, scheduler=scheduler)
     if not study.varied:
         raise StudyError("nothing is varied: give at least one [parameters] or [trajectory] "
                          "range [low, high] (or box = true)")
@@ -241,6 +277,40 @@ def study_from_dict(data: dict) -> Study:
                          f"of 2 base sets (e.g. {2 ** round(math.log2(sets))})")
     probe_geometry(study)
     return study
+
+
+def _scheduler(data, base) -> SchedulerTable:
+    """The ``[scheduler]`` table, checked: known keys, text values, readable certificate
+    files, and an address and certificates that go together (``run.remote``'s rules)."""
+    if not isinstance(data, dict):
+        raise StudyError("[scheduler] must be a table: address = \"tls://host:8786\", "
+                         "tls_ca_file, tls_client_cert, tls_client_key")
+    for key, value in data.items():
+        if key not in SCHEDULER_KEYS:
+            raise StudyError(_unknown(key, SCHEDULER_KEYS, "[scheduler] key"))
+        if not isinstance(value, str) or not value.strip():
+            raise StudyError(f"[scheduler] {key} = {value!r} must be text (an address or a "
+                             "file)")
+    files = {}
+    for key in SCHEDULER_KEYS[1:]:
+        if key in data:
+            path = Path(data[key]).expanduser()
+            path = path if path.is_absolute() else Path(base or ".") / path
+            if not path.is_file():
+                raise StudyError(f"[scheduler] {key} = {data[key]!r}: no such file "
+                                 f"({path})")
+            files[key] = str(path.resolve())
+    table = SchedulerTable(address=data.get("address"), **files)
+    if table.tls and not {"tls_ca_file", "tls_client_cert"} <= set(table.tls):
+        raise StudyError("[scheduler]: TLS needs tls_ca_file and tls_client_cert (and "
+                         "tls_client_key unless the key is inside the certificate file)")
+    if table.address is not None:
+        from kneestab.studies.explore.run import remote
+        try:
+            remote(table.address, **table.tls)
+        except InputError as exc:
+            raise StudyError(f"[scheduler]: {exc}") from None
+    return table
 
 
 def _optimise(data, variants) -> Optimise:
