@@ -154,7 +154,7 @@ def test_compare_passes_its_progress_to_the_study(monkeypatch, capsys):
     assert cli.main(["compare", "--no-dynamics", "--samples", "7"]) == 2
     assert seen == {
         "samples": 7, "dynamics": False, "optimum": True, "knee": None, "flexor": None,
-        "params": {}}
+        "params": {}, "workers": None}
     # the step under way when the error came is not written: the error is the one line
     assert capsys.readouterr().err == "kneestab: error: stop here\n"
 
