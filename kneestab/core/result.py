@@ -53,10 +53,13 @@ class Result(Reported):
         return self._fields[name]
 
     def __getattr__(self, name):
+        # only __dict__ here: on a half-built copy (unpickling) there is no _raw yet, and
+        # anything that reached __getattr__ again would recurse
         raw = self.__dict__.get("_raw", {})
         if name in raw and not name.startswith("eig"):
             return self._field(name)
-        raise AttributeError(f"Result has no field {name!r}; fields: {', '.join(self.names)}")
+        fields = ", ".join(n for n in raw if not n.startswith("eig"))
+        raise AttributeError(f"Result has no field {name!r}; fields: {fields}")
 
     @property
     def eig(self) -> np.ndarray:

@@ -8,7 +8,6 @@ influence of co-activation. ``trial_cycle`` takes the trajectory from a measured
 """
 from __future__ import annotations
 
-import copyreg
 import os
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -484,23 +483,6 @@ def _cores() -> int:
     return os.cpu_count() or 1
 
 
-def _rebuild(cls, state: dict):
-    obj = cls.__new__(cls)
-    obj.__dict__.update(state)
-    return obj
-
-
-def _reduce_result(result):
-    """Pickle a ``Result`` by its attributes (its ``__getattr__`` for fields would recurse
-    on a half-built copy): the worker processes of :func:`compare` send them back."""
-    return _rebuild, (type(result), dict(result.__dict__))
-
-
-def _register_pickling() -> None:
-    from kneestab.core import Result
-    copyreg.pickle(Result, _reduce_result)
-
-
 #: the progress queue of a worker process (set by ``_init_worker``)
 _QUEUE = None
 
@@ -508,7 +490,6 @@ _QUEUE = None
 def _init_worker(queue) -> None:
     global _QUEUE
     _QUEUE = queue
-    _register_pickling()
 
 
 def _worker(index: int, knee: str, flexor: str, params: dict, which: str, weights: list,
@@ -534,7 +515,6 @@ def _in_workers(jobs, workers: int, plan: Steps, t, X, V, FG, **options) -> None
     import multiprocessing
     import queue as queues
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    _register_pickling()
     parts = {}   # variant -> its steps in the plan, with their weights (s)
     for which, v in jobs:
         names = [f"{v.label} {step}" for step in ("sweeps", "cycle", "sensitivities")]

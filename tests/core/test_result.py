@@ -59,3 +59,17 @@ def test_to_dataframe_without_pandas_says_how_to_install(res, monkeypatch):
     monkeypatch.setitem(sys.modules, "pandas", None)     # import pandas -> ImportError
     with pytest.raises(InputError, match=r"pip install kneestab\[pandas\]"):
         res.to_dataframe()
+
+
+def test_a_result_pickles_and_keeps_its_fields():
+    """compare's worker processes send Results back: a pickled Result is the same Result
+    (its field lookup must not recurse on the half-built copy)."""
+    import pickle
+    model = kneestab.Model("mcr", "bi")
+    res = model.evaluate(*kneestab.knee_bend(40)[1:])
+    back = pickle.loads(pickle.dumps(res))
+    np.testing.assert_array_equal(back.Ee, res.Ee)
+    np.testing.assert_array_equal(back.eig, res.eig)
+    assert back.stable.dtype == bool and back.model.variant == "mcr_bi"
+    with pytest.raises(AttributeError, match="no field 'nope'; fields: knee_coordinate"):
+        _ = back.nope
