@@ -14,15 +14,17 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path, data: bytes) -> Path:
-    """Write through a temporary file in the same folder, then ``os.replace``."""
+def atomic_write_bytes(path, data: bytes, mode: int | None = None) -> Path:
+    """Write through a temporary file in the same folder, then ``os.replace``. ``mode``: the
+    file's permissions (default: the usual ones, 0666 less the umask)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+        # mkstemp makes 0600; give the usual mode, or the one asked for
+        os.chmod(tmp, 0o666 & ~_umask() if mode is None else mode)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -28,14 +28,13 @@ import io
 import json
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from kneestab._files import jsonable
+from kneestab._files import atomic_write_bytes, jsonable
 from kneestab.config import VERSION
 from kneestab.kernels.cache import untrusted
 from kneestab.studies.explore.study import Study, StudyError, study_from_dict
@@ -66,19 +65,9 @@ def check_trusted(folder: Path, *paths: Path) -> None:
 
 
 def _write(path: Path, data: bytes) -> Path:
-    """``data`` into ``path`` through a private temporary file and ``os.replace``: 0644."""
+    """``data`` into ``path`` atomically, 0644 in a 0755 folder whatever the umask."""
     path.parent.mkdir(mode=0o755, parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write_bytes(path, data, mode=0o644)
 
 
 def _read_chunk(path: Path, columns: list[str]) -> pa.Table:
