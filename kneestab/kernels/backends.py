@@ -9,6 +9,7 @@ each instruction on a vector of samples), prepare by the scalar batch loop (``ks
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import threading
 import warnings
@@ -33,6 +34,18 @@ def _pointers(arrays: list[np.ndarray], ctype=ctypes.c_void_p):
 def _longs(values) -> ctypes.Array:
     values = list(values)
     return (ctypes.c_longlong * max(len(values), 1))(*values)
+
+
+def _per_set(run, function, fields, per_set, n_sets, fixed, n_out, threads):
+    """``run_sets`` by one ``run`` per set (the interpreter; a kernel without vector form)."""
+    result, bad = np.empty((n_out, per_set * n_sets)), 0
+    for s in range(n_sets):
+        part = slice(s * per_set, (s + 1) * per_set)
+        own = [x if np.size(x) in (1, per_set) else np.ravel(x)[part] for x in fields]
+        constants = [x[s] if np.ndim(x) == 2 else x for x in fixed]
+        result[:, part], count = run(function, own, per_set, constants, n_out, threads)
+        bad += count
+    return result, bad
 
 
 class CompiledBackend:
@@ -112,8 +125,8 @@ class CompiledBackend:
     def run_sets(self, function: str, fields: list[np.ndarray], per_set: int, n_sets: int,
                  fixed: list[np.ndarray], n_out: int, threads: int,
                  out: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-        """Evaluate ``function`` (which has a vector form) on ``n_sets`` sets of ``per_set``
-        samples, set s with its own constant inputs.
+        """Evaluate ``function`` on ``n_sets`` sets of ``per_set`` samples, set s with its own
+        constant inputs (in one vector call; set by set where there is no vector form).
 
         ``fields``: per sample input one float64 array of length 1 (the same value for all),
         ``per_set`` (one trajectory for every set) or ``n_sets * per_set``. ``fixed``: per
@@ -123,6 +136,9 @@ class CompiledBackend:
         ``out``: a C-contiguous float64 buffer of at least that size to write into (a new
         array's pages cost ~0.1 ms per MB to fault in).
         """
+        if not self.has_vector_form(function):   # a compiler without vector types
+            return _per_set(functools.partial(self.run, vector=False), function, fields,
+                            per_set, n_sets, fixed, n_out, threads)
         n = per_set * n_sets
         fields = [np.ascontiguousarray(x, dtype=np.float64).ravel() for x in fields]
         for x in fields:
@@ -184,14 +200,7 @@ class InterpreterBackend:
                  fixed: list[np.ndarray], n_out: int, threads: int,
                  out: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Same contract as ``CompiledBackend.run_sets``: one ``run`` per set."""
-        result, bad = np.empty((n_out, per_set * n_sets)), 0
-        for s in range(n_sets):
-            part = slice(s * per_set, (s + 1) * per_set)
-            own = [x if np.size(x) in (1, per_set) else np.ravel(x)[part] for x in fields]
-            constants = [x[s] if np.ndim(x) == 2 else x for x in fixed]
-            result[:, part], count = self.run(function, own, per_set, constants, n_out, threads)
-            bad += count
-        return result, bad
+        return _per_set(self.run, function, fields, per_set, n_sets, fixed, n_out, threads)
 
 
 class Kernels:

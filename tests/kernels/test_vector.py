@@ -214,3 +214,21 @@ def test_sets_equal_one_call_per_set(rng):
                              [m.parameter_vector, m.derived_values], meta["n_out"], 1)
         np.testing.assert_array_equal(out[:, s * X.size:(s + 1) * X.size], one)
     assert bad == int((~np.isfinite(out)).sum())
+
+
+def test_sets_without_a_vector_form_run_set_by_set(monkeypatch):
+    """A compiler without vector types (no <name>_block): run_sets falls back to the scalar
+    loop per set, with the same values."""
+    base = kneestab.Model("hinge", "mono")
+    models = [base.with_params(fiso_e=base.params["fiso_e"] * (1 + 0.1 * k)) for k in range(3)]
+    backend = _backend(base)
+    _, X, V, FG = kneestab.knee_bend(samples=50)
+    meta = base.metadata["sample"]
+    zero = np.zeros(1)
+    args = (meta["function"], [X, V, FG, zero, zero, zero], X.size, len(models),
+            [np.vstack([m.parameter_vector for m in models]),
+             np.vstack([m.derived_values for m in models])], meta["n_out"], 1)
+    vector, _ = backend.run_sets(*args)
+    monkeypatch.setattr(backend, "has_vector_form", lambda function: False)
+    scalar, _ = backend.run_sets(*args)
+    _assert_within_bound(scalar, vector, meta["outputs"], prescribed=False)
