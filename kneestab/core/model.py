@@ -464,11 +464,11 @@ class Model:
         for name, values in list(columns.items()):
             known_name(name, self._info, "parameter", f" for knee={self.knee}, "
                        f"flexor={self.flexor}")
-            try:
-                a = np.asarray(values, dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise InputError(f"evaluate_many: parameter {name} must be numbers ({exc})") \
-                    from None
+            a = np.asarray(values)
+            if a.dtype.kind not in "biuf":   # text, objects, complex: not parameter values
+                raise InputError(f"evaluate_many: parameter {name} must be real numbers, got "
+                                 f"{a.dtype} values")
+            a = a.astype(np.float64)
             if a.ndim != 1 or a.size == 0:
                 raise InputError(f"evaluate_many: parameter {name} must be a non-empty 1-D "
                                  f"column, got shape {a.shape}")

@@ -100,7 +100,8 @@ def test_interpreter_gives_the_same_sets(monkeypatch):
     ({}, "no columns"),
     ({"fiso_e": [1.0, 2.0], "lopt_e": [0.1]}, "differ in length"),
     ({"fiso_e": [[1.0, 2.0]]}, "1-D column"),
-    ({"fiso_e": ["a", "b"]}, "must be numbers"),
+    ({"fiso_e": ["a", "b"]}, "must be real numbers"),
+    ({"fiso_e": ["1.5", "2"]}, "must be real numbers"),
 ])
 def test_bad_tables(model, params, match):
     _, X, V, FG = kneestab.knee_bend(samples=20)
