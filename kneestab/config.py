@@ -43,9 +43,11 @@ def backend_choice() -> str:
     return choice
 
 
-#: the machine's cores, asked once (os.cpu_count is a system call; thread_limit runs per
-#: kernel call, some 10^6 times in a parameter-space study)
-CORES = os.cpu_count() or 1
+#: the cores this process may run on (its CPU affinity where there is one), asked once
+#: (a system call; thread_limit runs per kernel call, some 10^6 times in a parameter-space
+#: study)
+CORES = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+         else os.cpu_count() or 1)
 
 
 def thread_limit() -> int:

@@ -339,7 +339,8 @@ class Model:
         samples, on every core.
 
         ``params``: the table, one row per set: a mapping name -> 1-D array (a dict, a pandas
-        DataFrame) or a NumPy structured array; parameters it lacks keep this model's values.
+        DataFrame), a NumPy structured array, or a list of mappings name -> value (one per
+        set); parameters it lacks keep this model's values.
         A set the model refuses (a value outside its domain or beyond ``PARAMETER_FACTOR``, a
         violated constraint, X outside its valid range, a kernel failure) is reported in
         ``errors`` with ``with_params``'s or ``evaluate``'s own message and does not stop the
@@ -449,14 +450,25 @@ class Model:
         """(names given, the (sets, parameters) matrix in the kernels' order); a table that is
         not one (wrong type, ragged, not numbers, unknown names) is an InputError or a
         ParameterError for the whole call."""
+        sets = None
         if getattr(getattr(params, "dtype", None), "names", None):
             columns = {name: params[name] for name in params.dtype.names}
         elif hasattr(params, "items"):
             columns = dict(params.items())
+        elif isinstance(params, (list, tuple)) and all(hasattr(p, "items") for p in params):
+            # one mapping of changes per set; what a set leaves out keeps this model's value
+            sets = len(params)
+            names = dict.fromkeys(n for p in params for n in p)
+            columns = {n: [p.get(n, self._values.get(n, math.nan)) for p in params]
+                       for n in names}
         else:
             raise InputError("evaluate_many: params must be a table, a mapping name -> values "
-                             f"(a dict, a pandas DataFrame) or a structured array; got "
-                             f"{type(params).__name__}")
+                             f"(a dict, a pandas DataFrame), a structured array or a list of "
+                             f"mappings (one per set); got {type(params).__name__}")
+        if sets == 0:
+            raise InputError("evaluate_many: params is an empty list of parameter sets")
+        if not columns and sets:   # sets that change nothing: this model's values
+            return [], np.tile(self._vector, (sets, 1))
         if not columns:
             raise InputError("evaluate_many: params has no columns (give at least one "
                              "parameter, e.g. {'fiso_e': [...]})")

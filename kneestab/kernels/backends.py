@@ -178,7 +178,7 @@ class InterpreterBackend:
         fn = self._artefacts.function(name)
         with self._lock:
             if (name, n) not in self._mapped:
-                self._mapped[name, n] = fn.map(n, "thread", max(1, os.cpu_count() or 1))
+                self._mapped[name, n] = fn.map(n, "thread", config.CORES)
             return self._mapped[name, n]
 
     def run(self, function: str, fields: list[np.ndarray], n: int, fixed: list[np.ndarray],

@@ -8,13 +8,13 @@ influence of co-activation. ``trial_cycle`` takes the trajectory from a measured
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
 
+from kneestab import config
 from kneestab._progress import Steps, checked
 from kneestab._protocol import Reported
 from kneestab.core import (
@@ -34,6 +34,7 @@ from kneestab.data.processing import (
 )
 from kneestab.errors import InputError, NoCycleError, ParameterError
 from kneestab.kernels import artefacts
+from kneestab.studies.workers import in_workers
 
 PAPER_VARIANTS = [("hinge", "mono"), ("hinge", "bi"), ("mcr", "mono"), ("mcr", "bi")]
 LABELS = {("hinge", "mono"): "HJ mono", ("hinge", "bi"): "HJ bi", ("mcr", "mono"): "MCR mono",
@@ -431,12 +432,12 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
         v.coactivation = coactivation_study(v.model, v.result, coactivation)
     jobs = [(f"{v.label} ({i}/{len(variants)})", v) for i, v in enumerate(variants, 1)]
     if workers is None:
-        workers = min(len(variants), _cores()) if dynamics else 1
+        workers = min(len(variants), config.CORES) if dynamics else 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer or None, got {workers!r}")
     if workers > 1 and len(variants) > 1:
-        _in_workers(jobs, workers, plan, t, X, V, FG, sweeps=sweeps, dynamics=dynamics,
-                    optimum=optimum)
+        in_workers(_variant_studies, jobs, workers, plan, t, X, V, FG, sweeps=sweeps,
+                   dynamics=dynamics, optimum=optimum)
     else:
         for which, v in jobs:
             v.sweeps, v.cycle, v.sensitivity = _variant_studies(
@@ -474,91 +475,6 @@ def _variant_studies(model, result, which: str, plan: Steps, t, X, V, FG, *, swe
         plan.start(f"{label} sensitivities", f"{which}: sensitivities of max Re lambda")
         sensitivity = stability_sensitivities(model, X, V, FG, t=t, cyclic=True)
     return found, study, sensitivity
-
-
-def _cores() -> int:
-    """The cores this process may run on."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
-#: the progress queue of a worker process (set by ``_init_worker``)
-_QUEUE = None
-
-
-def _init_worker(queue) -> None:
-    global _QUEUE
-    _QUEUE = queue
-
-
-def _worker(index: int, knee: str, flexor: str, params: dict, which: str, weights: list,
-            t, X, V, FG, options: dict) -> tuple:
-    """In a worker process: rebuild the variant, evaluate it and run its studies; progress
-    goes to the parent as ``(index, done, total, message)`` on the queue."""
-    model = Model(knee, flexor).with_params(**params)
-    result = model.evaluate(X, V, FG, t=t)
-    queue = _QUEUE
-    progress = None if queue is None else (
-        lambda d, n, m: queue.put((index, d, n, m)))
-    plan = Steps(progress, weights)
-    out = _variant_studies(model, result, which, plan, t, X, V, FG, **options)
-    plan.finish("")
-    return out
-
-
-def _in_workers(jobs, workers: int, plan: Steps, t, X, V, FG, **options) -> None:
-    """Run the variants' studies (:func:`_variant_studies`) in ``workers`` processes (spawned:
-    CasADi's objects do not survive a fork or a pickle, so each worker builds its own), the
-    costliest first; their progress is reported as the sum of the variants' shares of
-    ``plan``'s steps."""
-    import multiprocessing
-    import queue as queues
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    parts = {}   # variant -> its steps in the plan, with their weights (s)
-    for which, v in jobs:
-        names = [f"{v.label} {step}" for step in ("sweeps", "cycle", "sensitivities")]
-        parts[which] = [(n, plan.weight[n] / 10) for n in names if n in plan.weight]
-    order = sorted(range(len(jobs)), key=lambda i: -sum(w for _, w in parts[jobs[i][0]]))
-    base = min(plan.offset[n] for which, _ in jobs for n, _ in parts[which])
-    share = {i: 0 for i in range(len(jobs))}
-    span = {i: sum(round(10 * w) for _, w in parts[jobs[i][0]]) for i in range(len(jobs))}
-    context = multiprocessing.get_context("spawn")
-    queue = context.Queue() if plan.progress is not None else None
-
-    def drain(block: float) -> None:
-        while queue is not None:
-            try:
-                i, d, n, message = queue.get(timeout=block)
-            except queues.Empty:
-                return
-            block = 0.0
-            share[i] = max(share[i], span[i] * min(d, n) // n if n else 0)
-            if message:
-                plan.done = max(plan.done, base + sum(share.values()))
-                plan.progress(plan.done, plan.total, message)
-
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                             initargs=(queue,)) as pool:
-        futures = {}
-        for i in order:
-            which, v = jobs[i]
-            params = {k: float(x) for k, x in v.model.params.items()}
-            futures[pool.submit(_worker, i, v.knee, v.flexor, params, which, parts[which],
-                                t, X, V, FG, options)] = i
-        pending = set(futures)
-        try:
-            while pending:
-                finished, pending = wait(pending, timeout=0.0 if queue is not None else None,
-                                         return_when=FIRST_COMPLETED)
-                for f in finished:
-                    v = jobs[futures[f]][1]
-                    v.sweeps, v.cycle, v.sensitivity = f.result()
-                drain(0.2)
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)   # the variants not started
-            raise
-    drain(0.0)
 
 
 class TrialCycle(NamedTuple):

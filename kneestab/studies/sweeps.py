@@ -262,11 +262,7 @@ def _evaluate_sets(model, sets: Sequence[Mapping[str, float]], X, V, FG,
                    progress: ProgressFn | None):
     """Every ``model.with_params(**s).evaluate(X, V, FG)`` in one ``Model.evaluate_many``:
     (metrics dict of arrays, errors)."""
-    current = model.params
-    names = list(dict.fromkeys(k for s in sets for k in s))
-    table = {n: np.fromiter((s.get(n, current[n]) for s in sets), float, len(sets))
-             for n in names} if names else {"m": np.full(len(sets), current["m"])}
-    many = model.evaluate_many(table, X, V, FG, outputs=OUTPUTS)
+    many = model.evaluate_many(list(sets), X, V, FG, outputs=OUTPUTS)
     stable, feasible = many.stable, many.feasible
     both = stable & feasible
     re = many.eig1_re

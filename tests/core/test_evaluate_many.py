@@ -77,8 +77,11 @@ def test_tables_of_any_kind_agree(model):
     struct = np.zeros(3, dtype=[("fiso_e", float)])
     struct["fiso_e"] = values
     record = model.evaluate_many(struct, X, V, FG)
-    for other in (frame, record):
+    listed = model.evaluate_many([{"fiso_e": v} for v in values], X, V, FG)
+    for other in (frame, record, listed):
         np.testing.assert_array_equal(other.Ee, plain.Ee)
+    unchanged = model.evaluate_many([{}, {}], X, V, FG)   # sets that keep every value
+    np.testing.assert_array_equal(unchanged.Ee[1], model.evaluate(X, V, FG).Ee)
 
 
 def test_interpreter_gives_the_same_sets(monkeypatch):
@@ -97,6 +100,7 @@ def test_interpreter_gives_the_same_sets(monkeypatch):
 
 @pytest.mark.parametrize("params, match", [
     ([1.0, 2.0], "must be a table"),
+    ([], "empty list"),
     ({}, "no columns"),
     ({"fiso_e": [1.0, 2.0], "lopt_e": [0.1]}, "differ in length"),
     ({"fiso_e": [[1.0, 2.0]]}, "1-D column"),

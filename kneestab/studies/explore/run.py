@@ -29,11 +29,11 @@ JSON, never a pickle).
 from __future__ import annotations
 
 import logging
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from kneestab import config
 from kneestab._progress import ProgressFn, checked, report
 from kneestab.errors import InputError
 from kneestab.studies.explore.sampling import unit_points
@@ -227,7 +227,7 @@ class connect:
                                  f"{hint}") from None
             self._opened.append(client)
             return client
-        n = self.workers if self.workers is not None else (os.cpu_count() or 1)
+        n = self.workers if self.workers is not None else config.CORES
         if n < 1:
             raise InputError(f"workers = {n}: give at least 1")
         # Dask's statistical profiler samples each worker's stack every 10 ms; the screen

@@ -138,16 +138,14 @@ def _screen_variant(study, variant, points, trajectory, lifts, bend, shared) -> 
     knee, flexor = variant.split("_", 1)
     base = _base(variant)
     changes = [changes_for(study, point, knee, flexor) for point in points]
-    table = {n: np.array([c.get(n, base.params[n]) for c in changes])
-             for n in dict.fromkeys(n for c in changes for n in c)}
     t, X, V, FG = bend
     outputs = _OUTPUTS + (_BI_OUTPUTS if flexor == "bi" else [])
-    many = base.evaluate_many(table, X, V, FG, outputs=outputs)
+    many = base.evaluate_many(changes, X, V, FG, outputs=outputs)
     found = metrics(many)
     if flexor == "bi":
         found["fraction_bi_condition"] = biarticular_condition(many).mean(axis=-1)
     if study.zero_margin:   # the paper's Eq. 15-16 exactly: on the boundary is "marginal"
-        paper = base.evaluate_many({**table, "stiffness_margin": np.zeros(len(points))},
+        paper = base.evaluate_many([{**c, "stiffness_margin": 0.0} for c in changes],
                                    X, V, FG, outputs=_OUTPUTS)
         ok = (paper.verdict_code > 0) & paper.feasible
         found["fraction_stable_and_feasible_k0"] = np.where(paper.valid, ok.mean(axis=-1),
