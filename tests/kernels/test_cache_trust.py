@@ -62,6 +62,16 @@ def _plant(folder: Path, name: str, marker: Path) -> None:
     (folder / f"{name}.sha256").write_text(digest + "\n")
 
 
+def _open_up(folder: Path, how: str) -> None:
+    """Make ``folder`` one that another user could have written: theirs, or writable by
+    everyone or by the group."""
+    if how == "foreign":
+        for path in (folder, *folder.iterdir()):
+            os.chown(path, OTHER_UID, OTHER_UID)
+    else:
+        os.chmod(folder, 0o777 if how == "world_writable" else 0o775)
+
+
 def _run(env: dict) -> dict:
     full = {k: v for k, v in os.environ.items() if k not in ("KNEESTAB_BACKEND",
                                                              "KNEESTAB_CACHE")}
@@ -89,11 +99,7 @@ def test_a_planted_fallback_folder_is_not_used(tmp_path, how):
     planted.mkdir()
     marker = tmp_path / "the-planted-library-ran"
     _plant(planted, name, marker)
-    if how == "foreign":
-        for path in (planted, *planted.iterdir()):
-            os.chown(path, OTHER_UID, OTHER_UID)
-    else:
-        os.chmod(planted, 0o777)
+    _open_up(planted, how)
     res = _run(env)
     assert not marker.exists(), "the planted library was loaded"
     assert res["backend"] == "compiled"
@@ -114,11 +120,7 @@ def test_a_shared_cache_that_others_can_write_is_refused(tmp_path, how):
     shared.mkdir()
     marker = tmp_path / "the-planted-library-ran"
     _plant(shared, name, marker)
-    if how == "foreign":
-        for path in (shared, *shared.iterdir()):
-            os.chown(path, OTHER_UID, OTHER_UID)
-    else:
-        os.chmod(shared, 0o777 if how == "world_writable" else 0o775)
+    _open_up(shared, how)
     forced = _run({"KNEESTAB_CACHE": str(shared), "KNEESTAB_BACKEND": "compiled"})
     assert forced["error"].startswith("KernelError: kneestab will not use the cache folder")
     assert ("belongs to another user" if how == "foreign" else "is writable by") \
