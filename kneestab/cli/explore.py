@@ -99,9 +99,9 @@ def scheduler_of(args, study):
     or None for a local cluster."""
     from kneestab.errors import InputError
     from kneestab.studies.explore.run import remote
+    from kneestab.studies.explore.study import TLS_OPTIONS
     table = study.scheduler
-    given = {"tls_ca_file": args.tls_ca_file, "tls_client_cert": args.tls_cert,
-             "tls_client_key": args.tls_key}
+    given = dict(zip(TLS_OPTIONS, (args.tls_ca_file, args.tls_cert, args.tls_key)))
     given = {k: v for k, v in given.items() if v is not None}
     address = args.scheduler
     if address is None:

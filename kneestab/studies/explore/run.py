@@ -39,7 +39,7 @@ from kneestab.errors import InputError
 from kneestab.studies.explore.sampling import unit_points
 from kneestab.studies.explore.screen import columns, plausibility_columns, screen
 from kneestab.studies.explore.store import Store, open_store
-from kneestab.studies.explore.study import Study
+from kneestab.studies.explore.study import TLS_OPTIONS, Study
 
 logger = logging.getLogger("kneestab")
 
@@ -126,8 +126,6 @@ def explore(study: Study, out, *, client=None, scheduler: str | None = None,
 
 #: how long to wait for the scheduler (the TLS handshake included)
 CONNECT_TIMEOUT = "20s"
-#: the certificate options of a TLS connection (``distributed.Security``'s names)
-TLS_OPTIONS = ("tls_ca_file", "tls_client_cert", "tls_client_key")
 
 
 @dataclass(frozen=True)
@@ -161,8 +159,7 @@ def remote(address: str, *, security=None, tls_ca_file=None, tls_client_cert=Non
                          "tls://host:8786")
     address = address.strip()
     scheme = _scheme(address)
-    files = {"tls_ca_file": tls_ca_file, "tls_client_cert": tls_client_cert,
-             "tls_client_key": tls_client_key}
+    files = dict(zip(TLS_OPTIONS, (tls_ca_file, tls_client_cert, tls_client_key)))
     given = {k: v for k, v in files.items() if v is not None}
     if security is not None and given:
         raise InputError("give the scheduler's TLS either as a distributed.Security or as "

@@ -53,15 +53,20 @@ def check_trusted(folder: Path, *paths: Path) -> None:
     """``StudyError`` if the store ``folder``, its rows folder or one of ``paths`` could
     have been written by another user (:func:`~kneestab.kernels.cache.untrusted`)."""
     folder = Path(folder)
-    for path in (folder, folder / ROWS, *paths):
-        if path != folder and not os.path.lexists(path):
-            continue
-        why = untrusted(path)
-        if why:
-            raise StudyError(f"kneestab will not use the study folder {folder}: {why}, so "
-                             "another user could have written rows into it; make it yours "
-                             f"and private (chmod -R go-w {folder}) if you trust what is in "
-                             "it, else run the study again into a new --out")
+    _check_file(folder, folder)
+    for path in (folder / ROWS, *paths):
+        if os.path.lexists(path):
+            _check_file(folder, path)
+
+
+def _check_file(folder: Path, path: Path) -> None:
+    """``check_trusted`` of one ``path`` of the store ``folder``, whose folders are checked."""
+    why = untrusted(path)
+    if why:
+        raise StudyError(f"kneestab will not use the study folder {folder}: {why}, so "
+                         "another user could have written rows into it; make it yours "
+                         f"and private (chmod -R go-w {folder}) if you trust what is in "
+                         "it, else run the study again into a new --out")
 
 
 def _write(path: Path, data: bytes) -> Path:
@@ -70,10 +75,11 @@ def _write(path: Path, data: bytes) -> Path:
     return atomic_write_bytes(path, data, mode=0o644)
 
 
-def _read_chunk(path: Path, columns: list[str]) -> pa.Table:
-    """One chunk file as a table of plain columns (numbers, text, dictionary-encoded text),
-    checked against the study's ``columns``; ``StudyError`` otherwise."""
-    check_trusted(path.parent.parent, path)
+def _read_chunk(folder: Path, path: Path, columns: list[str]) -> pa.Table:
+    """One chunk file of the store ``folder`` (whose folders are checked) as a table of plain
+    columns (numbers, text, dictionary-encoded text), checked against the study's
+    ``columns``; ``StudyError`` otherwise."""
+    _check_file(folder, path)
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as exc:
@@ -124,7 +130,7 @@ class Store:
                 continue
             index = int(match.group(1))
             expected = len(self.chunk_sets(index)) * len(self.study.variants)
-            check_trusted(self.folder, path)
+            _check_file(self.folder, path)
             try:
                 rows = pq.read_metadata(path).num_rows
             except (OSError, pa.ArrowException):
@@ -186,12 +192,11 @@ def read_rows(out) -> pa.Table:
     """Every stored row of the study at ``out``, sorted by set and the study's variant order
     (``StudyError`` if there is no study there)."""
     folder = Path(out)
-    study = read_store_study(folder)
+    study, columns = _read_meta(folder)
     files = sorted((folder / ROWS).glob("chunk-*.parquet"))
     if not files:
         raise StudyError(f"{folder} holds no rows yet")
-    columns = json.loads((folder / STUDY_FILE).read_text(encoding="utf-8"))["columns"]
-    table = pa.concat_tables([_read_chunk(f, columns) for f in files],
+    table = pa.concat_tables([_read_chunk(folder, f, columns) for f in files],
                              promote_options="permissive")
     order = {v: i for i, v in enumerate(study.variants)}
     variant_rank = np.array([order[v] for v in table.column("variant").to_pylist()])
@@ -201,14 +206,20 @@ def read_rows(out) -> pa.Table:
 
 def read_store_study(out) -> Study:
     """The study a store at ``out`` holds."""
-    path = Path(out) / STUDY_FILE
-    if os.path.lexists(out):
-        check_trusted(Path(out), path)
+    return _read_meta(Path(out))[0]
+
+
+def _read_meta(folder: Path) -> tuple[Study, list[str]]:
+    """The study and the columns of the store's study.json (its folders and the file checked
+    first)."""
+    path = folder / STUDY_FILE
+    if os.path.lexists(folder):
+        check_trusted(folder, path)
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
-        return study_from_dict(meta["study"])
+        return study_from_dict(meta["study"]), list(meta["columns"])
     except FileNotFoundError:
-        raise StudyError(f"no study at {out}: {path.name} is missing (run kneestab explore "
+        raise StudyError(f"no study at {folder}: {path.name} is missing (run kneestab explore "
                          "STUDY --out there first)") from None
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise StudyError(f"{path} is unreadable ({exc}); run the study again with "

@@ -76,8 +76,11 @@ PROBE_POINTS = 256
 _TOP_KEYS = ("name", "variants", "method", "sets", "seed", "samples", "chunk", "tier",
              "stiffness_margin", "morris_levels", "parameters", "trajectory", "metrics",
              "optimise", "scheduler")
-#: the keys of the [scheduler] table (the certificate files as distributed.Security names them)
-SCHEDULER_KEYS = ("address", "tls_ca_file", "tls_client_cert", "tls_client_key")
+#: the certificate options of a TLS connection to the scheduler (distributed.Security's
+#: names, also the keys of the [scheduler] table and ``run.remote``'s arguments)
+TLS_OPTIONS = ("tls_ca_file", "tls_client_cert", "tls_client_key")
+#: the keys of the [scheduler] table
+SCHEDULER_KEYS = ("address", *TLS_OPTIONS)
 
 
 class StudyError(InputError):
@@ -292,7 +295,7 @@ def _scheduler(data, base) -> SchedulerTable:
             raise StudyError(f"[scheduler] {key} = {value!r} must be text (an address or a "
                              "file)")
     files = {}
-    for key in SCHEDULER_KEYS[1:]:
+    for key in TLS_OPTIONS:
         if key in data:
             path = Path(data[key]).expanduser()
             path = path if path.is_absolute() else Path(base or ".") / path
