@@ -6,6 +6,8 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
   <variant>_vector.c   the sample and kinematics kernels again, each instruction on a vector
                        of samples (``simd_c``), compiled into the same library
   <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
+  <variant>_variational.c  Eq. 10 with its variational equation at one instant, its Jacobian
+                       and Hessian, compiled on the first Floquet optimum (its collocation form)
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), the
                        analytical conditions as LaTeX (one line, display blocks, mathtext),
@@ -32,7 +34,7 @@ import sympy as sp
 
 from . import latex, legpress, names
 from .dynamics import INPUTS as DYNAMICS_INPUTS
-from .dynamics import STATE, dynamics_function, with_derivatives
+from .dynamics import STATE, dynamics_function, variational_functions, with_derivatives
 from .simd_c import block_source
 from .to_casadi import casadi_function
 from .variant import FLEXORS, GEOMETRIES, KINEMATICS, SAMPLE_INPUTS, Variant
@@ -64,7 +66,8 @@ class Clock:
         self.t = now
 
 
-def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) -> dict:
+def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, variational,
+             conds) -> dict:
     return {
         "variant": variant.name, "knee": variant.knee, "flexor": variant.flexor_name,
         "parameters": [{"name": p.name, "default": p.default, "unit": p.unit,
@@ -83,6 +86,8 @@ def metadata(variant, prepare_fn, sample_fn, kinematics_fn, dynamics_fn, conds) 
         "vector_source": f"{variant.name}_vector.c",
         "dynamics": {"function": dynamics_fn.name(), "c_source": f"{dynamics_fn.name()}.c",
                      "state": STATE, "inputs": DYNAMICS_INPUTS},
+        "variational": {"functions": [fn.name() for fn in variational],
+                        "c_source": f"{variant.name}_variational.c"},
         "kinematics": {"function": kinematics_fn.name(), "outputs": KINEMATICS,
                        "n_out": kinematics_fn.numel_out(0)},
         "coordinate": variant.geometry.coordinate_name,
@@ -124,19 +129,22 @@ def derive(out: Path) -> dict:
             fns = [casadi_function(p) for p in (variant.prepare, variant.sample,
                                                 variant.kinematics)]
             dynamics = dynamics_function(variant, fns[1])
+            variational = variational_functions(dynamics)
             clock.step(f"{variant.name}: SymPy -> CasADi SX ({fns[1].n_instructions()} "
                        f"instructions per sample, {dynamics.n_instructions()} for Eq. 10)")
             conds = latex.conditions(variant)
             artefacts[f"{variant.name}.tex"] = latex.document(variant,
                                                               conds["display"]).encode()
             artefacts[f"{variant.name}.json"] = (json.dumps(
-                metadata(variant, *fns, dynamics, conds), indent=1) + "\n").encode()
+                metadata(variant, *fns, dynamics, variational, conds), indent=1) + "\n").encode()
             clock.step(f"{variant.name}: LaTeX and metadata")
-            functions += fns + [dynamics]
+            functions += fns + [dynamics] + variational
             artefacts[f"{variant.name}.c"] = _c_code(variant.name, fns)
             artefacts[f"{variant.name}_vector.c"] = block_source(fns[1:]).encode()
             artefacts[f"{dynamics.name()}.c"] = _c_code(dynamics.name(),
                                                         with_derivatives(dynamics))
+            artefacts[f"{variant.name}_variational.c"] = _c_code(f"{variant.name}_variational",
+                                                                 variational)
     artefacts["names.json"] = (json.dumps(names.vocabulary(), indent=1) + "\n").encode()
     leg_press = legpress.functions()
     artefacts[f"{legpress.NAME}.json"] = (json.dumps(

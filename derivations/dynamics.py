@@ -40,3 +40,37 @@ def with_derivatives(f: ca.Function) -> list[ca.Function]:
     """The ODE and the derivatives CVODES uses with forward sensitivities."""
     fwd = f.forward(1)
     return [f, f.jacobian(), fwd, fwd.forward(1)]
+
+
+def _forward_jacobian(y, x):
+    """d y / d x by forward mode: the kernels guard divisions and square roots with if_else,
+    and reverse mode multiplies the untaken branch's infinite partials by zero (NaN)."""
+    return ca.jtimes(y, x, ca.DM.eye(x.numel()))
+
+
+def variational_functions(f: ca.Function) -> list[ca.Function]:
+    """Eq. 10 with its variational equation at one instant, for the collocation form of the
+    Floquet problem: with ``y = (x, vec Phi, Ee, Ef)`` (F_ext = 0),
+
+        <variant>_variational(y, params, derived)           -> (dx/dt, vec(A Phi)), A = df/dx
+        <variant>_variational_jacobian(y, params, derived)  -> d rhs / d y
+        <variant>_variational_hessian(y, lam, params, derived)
+                                                             -> upper triangle of d2 (lam . rhs) / dy2
+
+    all by forward mode."""
+    name = f.name().removesuffix("_dynamics")
+    y = ca.SX.sym("y", len(STATE) + len(STATE) ** 2 + 2)
+    p, d = ca.SX.sym("p", f.size1_in(2)), ca.SX.sym("d", f.size1_in(3))
+    n = len(STATE)
+    x, phi = y[:n], ca.reshape(y[n:n + n * n], n, n)
+    xdot = f(x, ca.vertcat(y[n + n * n:], 0), p, d)
+    rhs = ca.vertcat(xdot, ca.vec(ca.mtimes(_forward_jacobian(xdot, x), phi)))
+    jac = ca.sparsify(_forward_jacobian(rhs, y))   # drop the structural zeros
+    lam = ca.SX.sym("lam", rhs.numel())
+    hess = ca.sparsify(ca.triu(_forward_jacobian(ca.mtimes(jac.T, lam), y)))
+    return [ca.Function(f"{name}_variational", [y, p, d], [rhs],
+                        ["y", "params", "derived"], ["rhs"]),
+            ca.Function(f"{name}_variational_jacobian", [y, p, d], [jac],
+                        ["y", "params", "derived"], ["jacobian"]),
+            ca.Function(f"{name}_variational_hessian", [y, lam, p, d], [hess],
+                        ["y", "lam", "params", "derived"], ["hessian"])]

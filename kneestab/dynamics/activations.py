@@ -91,6 +91,16 @@ class Activations:
                 out.append(ca.dot(self._basis()(tau), ca.vec(given)))
         return out
 
+    def basis_at(self, times) -> np.ndarray:
+        """(len(times), samples) weights of the spline: its value at ``times[i]`` is
+        ``basis_at(times)[i] @ values`` for sample values ``values`` (it is linear in them)."""
+        import casadi as ca
+        times = np.asarray(times, dtype=float).ravel()
+        tau = self.t0 + np.mod(times - self.t0, self.period) if self.periodic else times
+        weights = np.array(self._basis().map(tau.size)(ca.DM(tau).T)).T
+        weights[np.abs(weights) < 1e-15] = 0.0  # rounding in the B-spline's zero weights
+        return weights
+
     def _basis(self):
         """B-splines of the sample indicator vectors: spline(values) = basis . values."""
         import casadi as ca

@@ -13,9 +13,10 @@ from kneestab.kernels.backends import (
     dynamics_for,
     kernels,
     threads_for,
+    variational_for,
 )
 from kneestab.kernels.cache import CFLAGS, build_library, cache_dir
 
 __all__ = ["Artefacts", "artefacts", "generated_dir", "load_function", "SAMPLES_PER_THREAD",
            "CompiledBackend", "InterpreterBackend", "Kernels", "backend_for", "dynamics_for",
-           "kernels", "threads_for", "CFLAGS", "build_library", "cache_dir"]
+           "kernels", "threads_for", "variational_for", "CFLAGS", "build_library", "cache_dir"]

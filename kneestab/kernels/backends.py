@@ -254,28 +254,38 @@ class Kernels:
     def dynamics(self, variant: str):
         """Eq. 10 of ``variant`` as a CasADi Function with derivatives: the compiled library
         through ``casadi.external``, or the ``.casadi`` form when the kernels are interpreted."""
+        name = self.artefacts.variants[variant]["dynamics"]["function"]
+        return self._external(variant, "dynamics", [name], "simulating")[0]
+
+    def variational(self, variant: str) -> tuple:
+        """Eq. 10 with its variational equation at one instant, its Jacobian and Hessian
+        (``<variant>_variational``, ``_jacobian``, ``_hessian``) as CasADi Functions, compiled
+        or interpreted like :meth:`dynamics`."""
+        names = self.artefacts.variants[variant]["variational"]["functions"]
+        return self._external(variant, "variational", names, "optimising")
+
+    def _external(self, variant: str, part: str, names: list, doing: str) -> tuple:
         import casadi
 
-        name = self.artefacts.variants[variant]["dynamics"]["function"]
         with self._lock:
-            if name in self._dynamics:
-                return self._dynamics[name]
-        fn = None
+            if all(n in self._dynamics for n in names):
+                return tuple(self._dynamics[n] for n in names)
+        fns = None
         if isinstance(self.for_variant(variant), CompiledBackend):
             try:
                 with self._lock:
-                    fn = casadi.external(name, str(build_library(self.artefacts, variant,
-                                                                 part="dynamics")))
+                    library = str(build_library(self.artefacts, variant, part=part))
+                    fns = [casadi.external(n, library) for n in names]
             except (KernelError, OSError, RuntimeError) as exc:
                 if self.choice == "compiled":
-                    raise KernelError(f"cannot load the compiled dynamics of {variant}: "
+                    raise KernelError(f"cannot load the compiled {part} of {variant}: "
                                       f"{exc}") from exc
-                warnings.warn(f"kneestab: compiled dynamics unavailable ({exc}); simulating "
-                              "with CasADi's interpreter", BackendWarning, stacklevel=3)
-        if fn is None:
-            fn = self.artefacts.function(name)
+                warnings.warn(f"kneestab: compiled {part} unavailable ({exc}); {doing} "
+                              "with CasADi's interpreter", BackendWarning, stacklevel=4)
+        if fns is None:
+            fns = [self.artefacts.function(n) for n in names]
         with self._lock:
-            return self._dynamics.setdefault(name, fn)
+            return tuple(self._dynamics.setdefault(n, f) for n, f in zip(names, fns))
 
 
 _lock = threading.Lock()
@@ -298,6 +308,12 @@ def backend_for(variant: str):
 def dynamics_for(variant: str):
     """Eq. 10 of ``variant`` with its derivatives, as a CasADi Function (see Kernels.dynamics)."""
     return kernels().dynamics(variant)
+
+
+def variational_for(variant: str) -> tuple:
+    """Eq. 10 with its variational equation, its Jacobian and Hessian at one instant, as
+    CasADi Functions (see Kernels.variational)."""
+    return kernels().variational(variant)
 
 
 def threads_for(n: int) -> int:

@@ -40,8 +40,10 @@ from kneestab.kernels.artefacts import Artefacts
 CFLAGS = ["-fPIC", "-shared", "-pthread", "-fno-semantic-interposition",
           "-ffp-contract=off", "-fno-math-errno"]
 #: per library part: -O3 makes the vector kernels ~15 % faster for ~1 s more compiling; the
-#: dynamics (Eq. 10 with its derivatives, 14 s at -O2 for the four-bar) stay at -O2
-OPTIMISE = {"kernels": "-O3", "dynamics": "-O2"}
+#: dynamics (Eq. 10 with its derivatives, 14 s at -O2 for the four-bar) stay at -O2; the
+#: variational functions (the collocation Floquet problem's, a Hessian of ~34,000 operations
+#: for the four-bar) at -O1, which compiles them in ~20 s where -O2 needs ~35 s
+OPTIMISE = {"kernels": "-O3", "dynamics": "-O2", "variational": "-O1"}
 #: the machine's own instruction set (AVX2: 4 samples per vector), where the compiler has it
 NATIVE = ["-march=native"]
 
@@ -226,8 +228,9 @@ def build_library(artefacts: Artefacts, variant: str,
                   part: str = "kernels") -> Path:
     """Compile (or find in the cache) one variant's shared library; returns its path.
 
-    ``part``: "kernels" (prepare, sample, kinematics and the batch loop) or "dynamics" (Eq. 10
-    and its derivatives, loaded by CasADi's ``external`` for simulation).
+    ``part``: "kernels" (prepare, sample, kinematics and the batch loop), "dynamics" (Eq. 10
+    and its derivatives, loaded by CasADi's ``external`` for simulation) or "variational"
+    (Eq. 10 with its variational equation and their derivatives, for the Floquet optimum).
     """
     cc = config.compiler()
     if cc is None:
@@ -235,10 +238,11 @@ def build_library(artefacts: Artefacts, variant: str,
     meta = artefacts.variants[variant]
     if part == "kernels":
         c_names, extra = [meta["c_source"], meta["vector_source"]], [_csrc()]
-    elif part == "dynamics":
-        c_names, extra = [meta["dynamics"]["c_source"]], []
+    elif part in ("dynamics", "variational"):
+        c_names, extra = [meta[part]["c_source"]], []
     else:
-        raise KernelError(f"unknown library part {part!r}: 'kernels' or 'dynamics'")
+        raise KernelError(f"unknown library part {part!r}: 'kernels', 'dynamics' or "
+                          "'variational'")
     sources = [artefacts.bytes(c_name) for c_name in c_names] + [p.read_bytes() for p in extra]
     native, target = target_flags(tuple(cc))
     flags = [OPTIMISE[part], *CFLAGS, *native]

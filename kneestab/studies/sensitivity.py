@@ -51,6 +51,7 @@ import numpy as np
 from kneestab._files import jsonable
 from kneestab._protocol import Reported
 from kneestab.dynamics import Activations, cvodes, cycle_floquet, equation_of_motion
+from kneestab.dynamics.corners import MUSCLES, force_length_corners, has_trapezoid
 from kneestab.dynamics.cvodes import forward_jacobian
 from kneestab.errors import InputError, IntegrationError, ParameterError
 from kneestab.kernels import load_function
@@ -333,15 +334,6 @@ def spectral_radius_derivative(phi, dphi: dict) -> tuple[float, dict, dict, bool
     return rho, drho, dmu, True, ""
 
 
-#: the force-length trapezoid's corners (Eq. 8): fl is only continuous there, so the
-#: Jacobian of Eq. 10 jumps when a muscle length crosses one
-def _corners(s: str):
-    return (f"lmin_{s}", lambda p: p[f"lmin_{s}"]), \
-        (f"lopt_{s} - dlopt_{s}/2", lambda p: p[f"lopt_{s}"] - p[f"dlopt_{s}"] / 2), \
-        (f"lopt_{s} + dlopt_{s}/2", lambda p: p[f"lopt_{s}"] + p[f"dlopt_{s}"] / 2), \
-        (f"lmax_{s}", lambda p: p[f"lmax_{s}"])
-
-
 #: samples per period of the nominal motion searched for corner crossings
 CROSSING_SEARCH_SAMPLES = 2048
 
@@ -357,11 +349,11 @@ def _switching_functions(model, full):
     out = load_function(meta["function"])(ca.vertcat(x[0], x[1], 0, 0, 0, 1), full,
                                              _derived(model, full))
     labels, g = [], []
-    for s in ("e", "f"):
-        if not all(f"{k}_{s}" in sym for k in ("lmin", "lopt", "dlopt", "lmax")):
+    for s in MUSCLES:
+        if not has_trapezoid(sym, s):
             continue
         length = out[meta["outputs"].index(f"lm{s}")]
-        for label, corner in _corners(s):
+        for label, corner in force_length_corners(s):
             labels.append(f"l_m{s} = {label}")
             g.append(length - corner(sym))
     return x, labels, ca.vertcat(*g)

@@ -83,7 +83,7 @@ Example (not a doctest: a Floquet solve takes seconds)::
 from kneestab.errors import InfeasibleError, OptimisationError
 from kneestab.studies.optimal.comparison import COST, effort_comparison
 from kneestab.studies.optimal.comparison import steps as effort_steps
-from kneestab.studies.optimal.floquet import CLOSURE, ODE_TOLERANCE, floquet_optimum, knot_matrix
+from kneestab.studies.optimal.floquet import ODE_TOLERANCE, floquet_optimum, knot_matrix
 from kneestab.studies.optimal.frozen import frozen_time_closed_form, frozen_time_optimum
 from kneestab.studies.optimal.results import (
     DEFAULT_BOUND,
@@ -97,5 +97,5 @@ from kneestab.studies.optimal.results import (
 __all__ = ["InfeasibleError", "OptimisationError", "OptimalActivations", "EffortComparison",
            "effort", "frozen_time_closed_form", "frozen_time_optimum", "floquet_optimum",
            "effort_comparison", "knot_matrix", "DEFAULT_BOUND", "DEFAULT_KNOTS",
-           "VERIFY_TOLERANCE", "ODE_TOLERANCE", "CLOSURE", "COST",
+           "VERIFY_TOLERANCE", "ODE_TOLERANCE", "COST",
            "effort_steps"]

@@ -1,6 +1,6 @@
 """The Floquet problem: least effort whose cycle is a periodic orbit with every Floquet
-multiplier |mu| <= bound (Jury conditions on the monodromy matrix from the variational
-equation in CVODES), Ef at periodic knots, Ee from Eq. 1."""
+multiplier |mu| <= bound (Jury conditions on the monodromy matrix of the collocated
+variational equation, ``collocation``), Ef at periodic knots, Ee from Eq. 1."""
 from __future__ import annotations
 
 import math
@@ -13,6 +13,7 @@ from kneestab._validate import positive, unit_interval
 from kneestab.core import activation_region
 from kneestab.dynamics import ORBIT_OFFSET, Activations, cvodes, equation_of_motion
 from kneestab.errors import InfeasibleError, InputError, KneestabError, OptimisationError
+from kneestab.studies.optimal.collocation import collocation_problem
 from kneestab.studies.optimal.frozen import closed_form
 from kneestab.studies.optimal.ipopt import ipopt_options, solve, solver_status
 from kneestab.studies.optimal.problem import (
@@ -30,27 +31,15 @@ from kneestab.studies.optimal.results import (
     effort,
 )
 
-#: CVODES tolerances of the monodromy inside the Floquet NLP
+#: CVODES tolerances of the monodromy of the start's candidates
 ODE_TOLERANCE = 1e-8
-#: the Floquet NLP's cycle closes to this fraction of the excursions of X and V
-CLOSURE = 1e-7
 #: constant flexor activations tried (besides the frozen-time optimum) as Floquet start
 _START_CONSTANTS = 9
-#: activations outside [0, 1] by less than this (IPOPT's bound relaxation) are clipped
-_CLIP = 1e-5
 #: IPOPT statuses that only say its restoration phase got stuck where it was: the Floquet
 #: problem restarts from there (``restarts``)
 _LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
-#: IPOPT defaults of the Floquet problem: limited-memory Hessian (an exact one would need
-#: second-order adjoints of CVODES). Near the optimum the quasi-Newton iteration stalls with a
-#: dual infeasibility of 1e-4..1e-3 while J no longer changes in its 6th digit, so IPOPT may
-#: stop at its "acceptable" level (reported as Solved_To_Acceptable_Level): optimality error
-#: < 1e-3 for 3 iterations with constraint violation < 1e-6. Different starts then agree on J
-#: to ~1e-5 relative (tests/test_optimal.py).
-_FLOQUET_IPOPT = {"tol": 1e-6, "acceptable_tol": 1e-3, "acceptable_iter": 3,
-                  "acceptable_constr_viol_tol": 1e-6, "hessian_approximation": "limited-memory",
-                  "limited_memory_max_history": 25,
-                  "max_iter": 200}
+#: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
+_FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "adaptive", "max_iter": 200}
 
 
 def knot_matrix(samples: int, knots: int) -> np.ndarray:
@@ -95,7 +84,7 @@ class KnotActivations(Activations):
 
 def monodromy_function(cyc: CycleProblem, P: np.ndarray, tolerance: float):
     """CasADi Function w -> vec(Phi): CVODES on Eq. 10 and Phi' = (df/dx) Phi over one
-    period from x0 = (X[0], V[0]), Phi(0) = I."""
+    period from x0 = (X[0], V[0]), Phi(0) = I (the start's spectral radii)."""
     import casadi as ca
     K = P.shape[1]
     w = ca.MX.sym("w", K)
@@ -103,30 +92,14 @@ def monodromy_function(cyc: CycleProblem, P: np.ndarray, tolerance: float):
     x, time_ = ca.MX.sym("x", 2), ca.MX.sym("t")
     f = equation_of_motion(cyc.model, x, time_, act, compiled=False)
     state, rhs, _, _ = cvodes.variational_system(f, x, jacobian=ca.jacobian)
-    # expanded to SX: CVODES and its adjoints then run 2-3x faster than on the MX graph
+    # expanded to SX: CVODES runs 2-3x faster than on the MX graph
     ode = ca.Function("kneestab_variational", [state, time_, w], [rhs]).expand()
     z, ts, ws = ca.SX.sym("z", 6), ca.SX.sym("t"), ca.SX.sym("w", K)
     integ = cvodes.integrator("kneestab_monodromy",
                               {"x": z, "t": ts, "p": ws, "ode": ode(z, ts, ws)},
                               act.t0, act.t0 + act.period, abstol=tolerance, reltol=tolerance)
     zf = integ(x0=ca.DM(np.r_[cyc.x0, cvodes.IDENTITY_2]), p=w)["xf"]
-    det, tr = _jury(zf[2:])
-    # on the orbit from s: Phi there, and x(T) - s relative to the cycle's excursion (zero
-    # on a periodic orbit)
-    s = ca.MX.sym("s", 2)
-    zs = integ(x0=ca.vertcat(s, ca.DM(cvodes.IDENTITY_2)), p=w)["xf"]
-    det_s, tr_s = _jury(zs[2:])
-    closure = (zs[:2] - s) / ca.DM(cyc.excursion)
-    # few outputs: each costs one CVODES adjoint sweep for the constraints' gradients
-    return (ca.Function("kneestab_phi", [w], [zf[2:]]),
-            ca.Function("kneestab_det_tr", [w], [ca.vertcat(det, tr)]),
-            ca.Function("kneestab_constraints", [w, s], [ca.vertcat(det_s, tr_s, closure)]))
-
-
-def _jury(phi_vec) -> tuple:
-    """(det, tr) of the 2x2 Phi from vec(Phi) (column-major)."""
-    det = phi_vec[0] * phi_vec[3] - phi_vec[1] * phi_vec[2]
-    return det, phi_vec[0] + phi_vec[3]
+    return ca.Function("kneestab_phi", [w], [zf[2:]])
 
 
 def _radius(phi_vec) -> float:
@@ -186,9 +159,10 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     """Least-effort activations whose cycle has all Floquet multipliers |mu| <= ``bound``.
 
     Decision variables: ``Ef`` at ``knots`` equally spaced knots in [0, 1] (periodic linear
-    interpolation to the samples) and the periodic orbit's start ``s``. Constraints:
-    ``0 <= Ee <= 1`` at every sample with ``Ee`` from Eq. 1, ``x(T; s) = s`` (to ``CLOSURE``
-    of the excursions), and the Jury conditions on the orbit's monodromy matrix ``Phi``,
+    interpolation to the samples), the periodic orbit's start ``s`` and, in collocation form
+    (``collocation.collocation_problem``), the orbit and its ``Phi`` at every collocation
+    point. Constraints: ``0 <= Ee <= 1`` at every sample with ``Ee`` from Eq. 1,
+    ``x(T; s) = s``, and the Jury conditions on the orbit's monodromy matrix ``Phi``,
     ``|det Phi| <= r^2``, ``|tr Phi| <= r + det Phi / r`` with ``r = bound`` (equivalent to
     spectral radius <= r for 2x2 ``Phi``). Objective ``J = dt sum(Ee^2 + Ef^2)``. Eq. 14 is
     not imposed: frozen-time instability is allowed where the cycle as a whole is stable.
@@ -208,24 +182,22 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         bound, else the one with the smallest spectral radius).
     progress : callable(done, total, message) or True, optional
     options : mapping, optional
-        IPOPT options (``ipopt.`` prefix optional); defaults ``tol`` 1e-6,
-        ``hessian_approximation`` limited-memory, ``max_iter`` 200.
+        IPOPT options (``ipopt.`` prefix optional); defaults ``tol`` 1e-8,
+        ``mu_strategy`` adaptive (14 iterations instead of 68 for hinge-mono on the default
+        bend), ``max_iter`` 200; the exact Hessian.
     tolerance : float
-        CVODES abstol = reltol for Phi.
+        CVODES abstol = reltol of the monodromy matrices that choose the start.
     verify : bool
         Recompute the multipliers with ``cycle_floquet`` and simulate one cycle.
     restarts : int
         How often to restart IPOPT from its last iterate when it declares the problem
         infeasible (``Infeasible_Problem_Detected``, ``Restoration_Failed``). That verdict is
-        local (the restoration phase got stuck) and the NLP is close to degenerate where
-        the bound on |mu| is active: with the default bend (400 samples), hinge-mono's first
-        solve stops as infeasible at J = 0.1282 s, the restart converges to 0.1265 s.
+        local (the restoration phase got stuck where it was).
 
     Raises ``InputError`` on bad input, ``InfeasibleError`` if Eq. 1 needs Ee outside [0, 1]
     at some sample whatever Ef in [0, 1] is. A non-converged (or infeasible) solve returns
     ``converged=False``.
     """
-    import casadi as ca
     t_build = time.perf_counter()
     bound = positive("bound", bound)
     tolerance = positive("tolerance", tolerance)
@@ -249,32 +221,19 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
                               "the muscles cannot reproduce FG there")
     w0 = None if start is None else unit_interval("start", start, K)
     P = knot_matrix(n, K)
-    Fphi, _, Fcons = monodromy_function(cyc, P, tolerance)
     if w0 is None:
-        w0 = _floquet_start(cyc, P, Fphi, bound, lo, hi)
-    # decision variables: the knots w and the periodic orbit's state s at t[0], within
-    # ORBIT_OFFSET of the trajectory's (as cycle_floquet accepts it)
-    w, s = ca.MX.sym("w", K), ca.MX.sym("s", 2)
-    Pm = ca.DM(P)
-    ef = ca.mtimes(Pm, w)
-    ee = ca.DM(cyc.p) + ca.DM(cyc.q) * ef
-    cons = Fcons(w, s)
-    det, tr, closure = cons[0], cons[1], cons[2:]
-    r = bound
-    # Jury conditions on Phi of the orbit, which must be periodic: the multipliers of a
-    # motion that does not close belong to no cycle
-    g = ca.vertcat(ee, det, -det, tr - det / r, -tr - det / r, closure)
-    lbg = np.r_[np.zeros(n), np.full(4, -np.inf), -CLOSURE, -CLOSURE]
-    ubg = np.r_[np.ones(n), r * r, r * r, r, r, CLOSURE, CLOSURE]
-    nlp = {"x": ca.vertcat(w, s), "f": cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef)), "g": g}
-    reach = 0.9 * ORBIT_OFFSET * cyc.excursion
-    lbx, ubx = np.r_[np.zeros(K), cyc.x0 - reach], np.r_[np.ones(K), cyc.x0 + reach]
+        w0 = _floquet_start(cyc, P, monodromy_function(cyc, P, tolerance), bound, lo, hi)
+    # the orbit's state at t[0] within ORBIT_OFFSET of the trajectory's (as cycle_floquet
+    # accepts it)
+    prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion)
+    x = prob.start(model, cyc, P, w0)
     build = time.perf_counter() - t_build
-    x, seconds, iterations, history = np.r_[w0, cyc.x0], 0.0, 0, ()
+    seconds, iterations, history = 0.0, 0, ()
     for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
         try:
-            x, f, stats, took, steps = solve(nlp, np.clip(x, lbx, ubx), lbx, ubx, lbg, ubg,
-                                             ipopt, progress)
+            x, f, stats, took, steps = solve(prob.nlp, np.clip(x, prob.lbx, prob.ubx), prob.lbx,
+                                             prob.ubx, prob.lbg, prob.ubg, ipopt, progress,
+                                             prob.options)
         except RuntimeError as exc:
             if isinstance(exc, KneestabError):
                 raise
@@ -284,16 +243,12 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         seconds, iterations, history = seconds + took, iterations + its, history + steps
         if status not in _LOCALLY_INFEASIBLE:
             break
-    x, orbit = x[:K], x[K:]
+    x, orbit, phi = prob.unpack(x)
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = clipped("Ef", P @ wk, converged)
     Ee = clipped("Ee", cyc.p + cyc.q * Ef, converged)
-    try:  # the NLP's own multipliers, on its orbit: roots of mu^2 - tr mu + det
-        det_v, tr_v = np.asarray(Fcons(wk, orbit), dtype=float).ravel()[:2]
-        mu = np.roots([1.0, -tr_v, det_v])
-        mu = mu[np.argsort(-np.abs(mu))]
-    except RuntimeError:
-        mu = None
+    mu = np.linalg.eigvals(phi)   # the NLP's own multipliers, on its orbit
+    mu = mu[np.argsort(-np.abs(mu))] if np.isfinite(mu).all() else None
     t_verify = time.perf_counter()
     if converged and verify:
         flo, err, dev = verify_solution(cyc, Ee, Ef, guess=orbit)

@@ -83,12 +83,15 @@ def _iteration_callback(fn: ProgressFn, total: int, nx, ng, lbx, ubx, lbg, ubg):
     return _Callback()
 
 
-def solve(nlp: dict, x0, lbx, ubx, lbg, ubg, ipopt: dict, progress: ProgressFn | None):
+def solve(nlp: dict, x0, lbx, ubx, lbg, ubg, ipopt: dict, progress: ProgressFn | None,
+          functions: dict | None = None):
     """Run IPOPT; returns (x, f, stats, seconds, history): ``history`` the (iteration,
-    objective, infeasibility) of every iteration when ``progress`` is given, else empty."""
+    objective, infeasibility) of every iteration when ``progress`` is given, else empty.
+    ``functions``: nlpsol's own derivative functions (``jac_g``, ``hess_lag``) instead of
+    those CasADi would derive from ``nlp``."""
     import casadi as ca
     nx, ng = nlp["x"].numel(), nlp["g"].numel()
-    opts = {"print_time": False, "ipopt": {**_IPOPT_QUIET, **ipopt}}
+    opts = {"print_time": False, "ipopt": {**_IPOPT_QUIET, **ipopt}, **(functions or {})}
     callback = None
     if progress is not None:
         total = int(ipopt.get("max_iter", _MAX_ITER))

@@ -1,0 +1,252 @@
+"""The Floquet problem in collocation form: the periodic orbit and its monodromy matrix are
+variables of the NLP, not a CVODES call inside every IPOPT evaluation.
+
+Eq. 10 with its variational equation, ``y = (X, V, vec Phi)`` with ``y' = (f, vec(A Phi))``,
+is collocated at the ``DEGREE`` Gauss-Legendre points of every interval of a mesh on the
+cycle (order 2 DEGREE at the mesh points). The activations at those points are affine in the
+knot values: the same B-splines through the samples that ``simulate`` integrates. The orbit
+starts at ``(s, I)``; ``x(T) = s`` and the Jury conditions on ``Phi(T)`` are constraints on
+the last mesh state. The collocation equations of Phi are the derivative of those of x, so
+``Phi(T)`` is the exact monodromy matrix of the discretised motion.
+
+The constraints are linear in the right-hand side at the points, ``g = G(x, F)`` with
+``F_p = rhs(y_p)``, so their Jacobian ``G_x + G_F dF/dx`` and the Lagrangian's Hessian
+``d2(lam_f f + lam . G)/dx2 + sum_p d2(mu_p . rhs)/dy_p2`` (``mu = G_F' lam``) are assembled
+from the variant's compiled per-point Jacobian and Hessian (``<variant>_variational_*``): a
+block per point, no colouring of the whole NLP. IPOPT uses the exact Hessian.
+
+Where a muscle length crosses a corner of its force-length trapezoid (Eq. 8) the Jacobian A
+jumps, and an interval across the jump makes an error of about jump x interval length in
+Phi (measured: |mu| 0.5 % off CVODES with the sample intervals of the default bend). The
+sample intervals around every crossing on the trajectory are therefore split ``REFINE``
+times; the orbit crosses within a fraction of a sample interval of the trajectory.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kneestab.dynamics import Activations, cvodes, equation_of_motion
+from kneestab.dynamics.corners import MUSCLES, force_length_corners, has_trapezoid
+from kneestab.kernels import variational_for
+
+#: Gauss-Legendre points per mesh interval
+DEGREE = 3
+#: sample intervals near a force-length corner crossing are split into this many
+REFINE = 32
+#: ... that many sample intervals either side of the one holding the crossing, too
+REFINE_WIDTH = 1
+#: state size of the collocated system: x and vec Phi; and of a point's variables with the
+#: activations (Ee, Ef)
+STATE, POINT = 6, 8
+#: vec of the identity, Phi's start
+_IDENTITY = cvodes.IDENTITY_2
+
+
+def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(tau, C, D)`` of Gauss-Legendre collocation: the points ``tau`` in (0, 1); with
+    ``l_r`` the Lagrange polynomials on ``(0, tau_1, .., tau_d)``, ``C[r, j] = l_r'(tau_j)``
+    (columns j = 1..d) and ``D[r] = l_r(1)``."""
+    import casadi as ca
+    tau = np.array(ca.collocation_points(degree, "legendre"))
+    nodes = np.r_[0.0, tau]
+    C, D = np.zeros((degree + 1, degree + 1)), np.zeros(degree + 1)
+    for r in range(degree + 1):
+        poly = np.poly1d([1.0])
+        for k in range(degree + 1):
+            if k != r:
+                poly *= np.poly1d([1.0, -nodes[k]]) / (nodes[r] - nodes[k])
+        D[r] = poly(1.0)
+        C[r] = np.polyder(poly)(nodes)
+    return tau, C, D
+
+
+def corner_intervals(model, res) -> list[int]:
+    """Sample intervals ``[t_i, t_i+1]`` (cyclic) in which a muscle length of the trajectory
+    ``res`` crosses a corner of its force-length trapezoid."""
+    params = model.params
+    found = set()
+    for muscle in MUSCLES:
+        if not has_trapezoid(params, muscle):
+            continue
+        length = np.asarray(getattr(res, f"lm{muscle}"), dtype=float)
+        for _, corner in force_length_corners(muscle):
+            side = np.sign(length - corner(params))
+            found.update(np.nonzero(side != np.roll(side, -1))[0].tolist())
+    return sorted(found)
+
+
+def mesh(t: np.ndarray, dt: float, refined) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and lengths of the mesh intervals: the sample intervals, those within
+    ``REFINE_WIDTH`` of an index in ``refined`` split into ``REFINE``."""
+    n = t.size
+    fine = np.zeros(n, dtype=bool)
+    for i in refined:
+        fine[(i + np.arange(-REFINE_WIDTH, REFINE_WIDTH + 1)) % n] = True
+    parts = np.where(fine, REFINE, 1)
+    starts = np.concatenate([t[i] + dt * np.arange(k) / k for i, k in enumerate(parts)])
+    return starts, np.repeat(dt / parts, parts)
+
+
+def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
+    """The mapped per-point blocks (``local`` sparsity each, side by side) as one sparse
+    matrix with block p at rows ``local.size1() * p`` (or ``offset + ...`` when square) and
+    columns ``offset + local.size2() * p``. The nonzeros are already in the order of that
+    matrix (column-major blocks, left to right), so this only reinterprets them."""
+    import casadi as ca
+    r, c = (np.array(a) for a in local.get_triplet())
+    points = blocks.size2() // local.size2()
+    p = np.repeat(np.arange(points), r.size)
+    row_offset = offset if rows == columns else 0
+    rr = row_offset + local.size1() * p + np.tile(r, points)
+    cc = offset + local.size2() * p + np.tile(c, points)
+    sp = ca.Sparsity.triplet(rows, columns, rr.tolist(), cc.tolist())
+    return ca.sparsity_cast(blocks, sp)
+
+
+@dataclass
+class CollocationProblem:
+    """The NLP in IPOPT's terms (``nlp``, bounds, ``options`` with the assembled Jacobian
+    and Hessian), its layout and how to start and read it."""
+    nlp: dict
+    options: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    knots: int
+    intervals: int
+    points: int
+    mesh_times: np.ndarray       # ends of the mesh intervals
+    point_times: np.ndarray      # collocation points, interval by interval
+    point_activations: tuple     # (b, Be, Bf): Ee = b + Be w, Ef = Bf w at the points
+
+    @property
+    def _mesh_at(self) -> int:
+        return self.knots + 2
+
+    @property
+    def _points_at(self) -> int:
+        return self._mesh_at + STATE * self.intervals
+
+    def unpack(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(knot values, orbit start, Phi(T)) of a solution vector."""
+        x = np.asarray(x, dtype=float).ravel()
+        K = self.knots
+        last = x[self._mesh_at + STATE * (self.intervals - 1):self._points_at]
+        return x[:K], x[K:K + 2], last[2:].reshape(2, 2, order="F")
+
+    def start(self, model, cyc, P, w0) -> np.ndarray:
+        """Initial NLP vector for knot values ``w0``: the motion from the trajectory's start
+        with its Phi (one CVODES run), sampled at the mesh and the points."""
+        import casadi as ca
+        Ef = P @ w0
+        act = Activations(cyc.t, np.clip(cyc.p + cyc.q * Ef, 0, 1), np.clip(Ef, 0, 1))
+        x, time = ca.MX.sym("x", 2), ca.MX.sym("t")
+        state, rhs, _, _ = cvodes.variational_system(
+            equation_of_motion(model, x, time, act), x)
+        times = np.r_[self.mesh_times, self.point_times]
+        order = np.argsort(times, kind="stable")
+        integ = cvodes.integrator("kneestab_collocation_start",
+                                  {"x": state, "t": time, "ode": rhs}, cyc.t[0], times[order])
+        try:
+            path = np.array(integ(x0=np.r_[cyc.x0, _IDENTITY])["xf"])
+        except RuntimeError:  # the start diverges: the trajectory with Phi = I
+            path = None
+        states = np.empty((STATE, times.size))
+        if path is not None and np.isfinite(path).all():
+            states[:, order] = path
+        else:
+            states[:2] = [np.interp(times, np.r_[cyc.t, cyc.t[0] + cyc.period],
+                                    np.r_[a, a[0]]) for a in (cyc.res.X, cyc.res.V)]
+            states[2:] = np.array(_IDENTITY)[:, None]
+        b, Be, Bf = self.point_activations
+        u = np.vstack([b + Be @ w0, Bf @ w0])
+        points = np.vstack([states[:, self.intervals:], u])
+        return np.r_[w0, cyc.x0, states[:, :self.intervals].ravel(order="F"),
+                     points.ravel(order="F")]
+
+
+def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
+                        functions: tuple | None = None) -> CollocationProblem:
+    """The Floquet NLP of ``floquet_optimum`` in collocation form on the cycle ``cyc`` with
+    the knot matrix ``P``: least effort, ``0 <= Ee <= 1`` at the samples, the orbit start
+    within ``reach`` of the trajectory's, x(T) = s, Jury conditions |det Phi| <= r^2 and
+    |tr Phi| <= r + det Phi / r with r = ``bound``. ``functions``: the per-point rhs, its
+    Jacobian and Hessian (default: the variant's, ``variational_for``)."""
+    import casadi as ca
+    model = cyc.model
+    rhs_fn, jac_fn, hess_fn = functions or variational_for(model.variant)
+    pv, dv = ca.DM(model.parameter_vector), ca.DM(model.derived_values)
+    tau, C, D = legendre()
+    d = tau.size
+    starts, lengths = mesh(cyc.t, cyc.dt, corner_intervals(model, cyc.res))
+    N = starts.size
+    n_pts = d * N
+    point_times = (starts[:, None] + lengths[:, None] * tau[None, :]).ravel()
+    basis = Activations(cyc.t, np.zeros(cyc.t.size), np.zeros(cyc.t.size)).basis_at(point_times)
+    b, Be, Bf = basis @ cyc.p, basis @ (cyc.q[:, None] * P), basis @ P
+    K = P.shape[1]
+
+    w, s = ca.MX.sym("w", K), ca.MX.sym("s", 2)
+    M, Y = ca.MX.sym("M", STATE, N), ca.MX.sym("Y", POINT, n_pts)
+    x = ca.vertcat(w, s, ca.vec(M), ca.vec(Y))
+    F = ca.MX.sym("F", STATE, n_pts)     # rhs at the points, a placeholder in G
+    Z, U = Y[:STATE, :], Y[STATE:, :]
+    begin = ca.horzcat(ca.vertcat(s, ca.DM(_IDENTITY)), M[:, :N - 1])
+    point = [list(range(j, n_pts, d)) for j in range(d)]   # point j of every interval
+    h = ca.repmat(ca.DM(lengths).T, STATE, 1)
+    collocation = [F[:, point[j]] * h - C[0, j + 1] * begin -
+                   sum(C[r + 1, j + 1] * Z[:, point[r]] for r in range(d)) for j in range(d)]
+    continuity = M - D[0] * begin - sum(D[r + 1] * Z[:, point[r]] for r in range(d))
+    sparse = lambda a: ca.sparsify(ca.DM(a))  # noqa: E731 (a point sees 2-3 knots)
+    activations = ca.vec(U) - ca.vec(ca.horzcat(ca.DM(b) + ca.mtimes(sparse(Be), w),
+                                                ca.mtimes(sparse(Bf), w)).T)
+    ef = ca.mtimes(sparse(P), w)
+    ee = ca.DM(cyc.p) + ca.DM(cyc.q) * ef
+    phi = M[2:, N - 1]
+    det, tr = phi[0] * phi[3] - phi[1] * phi[2], phi[0] + phi[3]
+    r = bound
+    equalities = ca.vertcat(activations, *[ca.vec(c) for c in collocation], ca.vec(continuity),
+                            M[:2, N - 1] - s)
+    G = ca.vertcat(ee, equalities, det, -det, tr - det / r, -tr - det / r)
+    n_eq = equalities.numel()
+    lbg = np.r_[np.zeros(cyc.t.size), np.zeros(n_eq), np.full(4, -np.inf)]
+    ubg = np.r_[np.ones(cyc.t.size), np.zeros(n_eq), r * r, r * r, r, r]
+    f = cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef))
+
+    # the rhs at the points and its derivatives, per point from the compiled kernels
+    nx = x.numel()
+    at = K + 2 + STATE * N      # where Y begins in x
+    F_value = rhs_fn.map(n_pts)(Y, pv, dv)
+    g = ca.substitute(G, F, F_value)
+    G_x = ca.jacobian(G, x)                                   # F enters G linearly
+    G_F = ca.DM(ca.Function("G_F", [x], [ca.jacobian(G, F)])(np.zeros(nx)))
+    dF_dx = _block_diagonal(jac_fn.map(n_pts)(Y, pv, dv), jac_fn.sparsity_out(0), at,
+                            STATE * n_pts, nx)
+    jacobian = ca.substitute(G_x, F, F_value) + ca.mtimes(G_F, dF_dx)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", G.numel())
+    mu = ca.reshape(ca.mtimes(G_F.T, lam_g), STATE, n_pts)
+    outer = ca.substitute(lam_f * f + ca.dot(lam_g, G), F, ca.MX.zeros(STATE, n_pts))
+    hessian = ca.triu(ca.hessian(outer, x)[0]) + _block_diagonal(
+        hess_fn.map(n_pts)(Y, mu, pv, dv), hess_fn.sparsity_out(0), at, nx, nx)
+    p = ca.MX.sym("p", 0)
+    # no_nlp_grad, calc_lam_p off: nlpsol would differentiate the kernels' map itself
+    options = {
+        "no_nlp_grad": True, "calc_lam_p": False,
+        "jac_g": ca.Function("kneestab_collocation_jac_g", [x, p], [g, jacobian],
+                             ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("kneestab_collocation_hess_lag", [x, p, lam_f, lam_g],
+                                [hessian], ["x", "p", "lam_f", "lam_g"],
+                                ["triu_hess_gamma_x_x"])}
+
+    # bounds: knots in [0, 1], the orbit's start near the trajectory's, X in the knee's range
+    lo, hi = model.valid_range
+    lbx, ubx = np.full(nx, -np.inf), np.full(nx, np.inf)
+    lbx[:K], ubx[:K] = 0.0, 1.0
+    lbx[K:K + 2], ubx[K:K + 2] = cyc.x0 - reach, cyc.x0 + reach
+    lbx[K + 2:at:STATE], ubx[K + 2:at:STATE] = lo, hi
+    lbx[at::POINT], ubx[at::POINT] = lo, hi
+    return CollocationProblem({"x": x, "f": f, "g": g}, options, lbx, ubx, lbg, ubg, K, N,
+                              n_pts, starts + lengths, point_times, (b, Be, Bf))
