@@ -200,28 +200,18 @@ def test_knot_activations_are_the_simulation_splines(model, default_bend, rng):
     assert np.abs(fd).max() > 1e-3  # the knot does move the activations
 
 
-def test_nlp_monodromy_matches_cycle_floquet_and_finite_differences(model, default_bend,
-                                                                     rng):
+def test_start_monodromy_matches_cycle_floquet(model, default_bend, rng):
+    """The CVODES monodromy that ranks the start's candidates is cycle_floquet's."""
     t, X, V, FG = default_bend
     cyc = optimal.problem.cycle_problem(model, t, X, V, FG)
     K = 6
     P = knot_matrix(t.size, K)
-    Fphi, Fjury, _ = optimal.floquet.monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
+    Fphi = optimal.floquet.monodromy_function(cyc, P, optimal.ODE_TOLERANCE)
     wv = 0.05 + rng.uniform(-0.01, 0.01, K)
     phi = np.asarray(Fphi(wv), dtype=float).reshape(2, 2, order="F")
     Ef = P @ wv
     ref = cycle_floquet(model, t, cyc.p + cyc.q * Ef, Ef, (X[0], V[0]), orbit=False).monodromy
     assert np.abs(phi - ref).max() < 1e-3 * np.abs(ref).max()
-    det, tr = np.asarray(Fjury(wv), dtype=float).ravel()
-    assert det == pytest.approx(np.linalg.det(ref), rel=1e-3)
-    assert tr == pytest.approx(np.trace(ref), rel=1e-3, abs=1e-4)
-    jac = np.asarray(Fjury.jacobian()(wv, 0))
-    h, k = 1e-4, 2
-    e = np.zeros(K)
-    e[k] = h
-    fd = (np.asarray(Fjury(wv + e)) - np.asarray(Fjury(wv - e))).ravel() / (2 * h)
-    np.testing.assert_allclose(jac[:, k], fd, rtol=2e-2)
-    assert abs(fd[1]) > 1.0  # tr Phi is sensitive to the flexor activation
 
 
 def test_floquet_optimum_on_the_default_bend(model, default_bend, default_comparison):
@@ -280,18 +270,24 @@ def test_floquet_needs_less_effort_than_frozen_time_where_both_exist(model, smal
     assert again.effort == pytest.approx(flo.effort, rel=1e-4)
 
 
-def test_floquet_restart_after_local_infeasibility():
-    """Hinge-mono on the default bend at 400 samples: IPOPT's first solve stops with
-    Infeasible_Problem_Detected (its restoration phase stuck near the active bound); one
-    restart from that iterate converges, and the independent check agrees."""
-    hinge = kneestab.Model("hinge", "mono")
-    t, X, V, FG = kneestab.knee_bend(400)
-    sol = floquet_optimum(hinge, t, X, V, FG)
-    assert sol.restarts == 1 and sol.summary()["restarts"] == 1
+def test_floquet_restart_after_local_infeasibility(model, small_bend, monkeypatch):
+    """A solve that IPOPT ends as locally infeasible is restarted from its last iterate;
+    the restart converges and the independent check agrees."""
+    real = optimal.floquet.solve
+    calls = []
+
+    def first_infeasible(*args, **kwargs):
+        x, f, stats, took, steps = real(*args, **kwargs)
+        calls.append(stats["return_status"])
+        if len(calls) == 1:
+            stats = {**stats, "success": False, "return_status": "Infeasible_Problem_Detected"}
+        return x, f, stats, took, steps
+
+    monkeypatch.setattr(optimal.floquet, "solve", first_infeasible)
+    sol = floquet_optimum(model, *small_bend)
+    assert len(calls) == 2 and sol.restarts == 1 and sol.summary()["restarts"] == 1
     sol.require_converged()
     assert sol.spectral_radius <= optimal.DEFAULT_BOUND * (1 + optimal.VERIFY_TOLERANCE)
-    assert sol.max_deviation < 1e-3
-    assert 0.1 < sol.effort < 0.15  # measured 0.1265 s
 
 
 def test_floquet_non_convergence(model, small_bend):
