@@ -77,16 +77,37 @@ def corner_intervals(model, res) -> list[int]:
     return sorted(found)
 
 
-def mesh(t: np.ndarray, dt: float, refined) -> tuple[np.ndarray, np.ndarray]:
+def mesh(t: np.ndarray, dt: float, refined, cuts=()) -> tuple[np.ndarray, np.ndarray]:
     """Starts and lengths of the mesh intervals: the sample intervals, those within
-    ``REFINE_WIDTH`` of an index in ``refined`` split into ``REFINE``."""
+    ``REFINE_WIDTH`` of an index in ``refined`` split into ``REFINE``, and every interval
+    holding one of the times ``cuts`` split there (a mesh point at each jump of A)."""
     n = t.size
     fine = np.zeros(n, dtype=bool)
     for i in refined:
         fine[(i + np.arange(-REFINE_WIDTH, REFINE_WIDTH + 1)) % n] = True
     parts = np.where(fine, REFINE, 1)
     starts = np.concatenate([t[i] + dt * np.arange(k) / k for i, k in enumerate(parts)])
-    return starts, np.repeat(dt / parts, parts)
+    period = n * dt
+    cuts = np.sort(t[0] + np.mod(np.asarray(cuts, dtype=float) - t[0], period))
+    starts = np.union1d(starts, cuts[np.min(np.abs(cuts[:, None] - starts[None, :]), axis=1)
+                                     > 1e-9 * dt] if cuts.size else cuts)
+    return starts, np.diff(np.r_[starts, t[0] + period])
+
+
+def crossing_times(model, times: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Times at which a muscle length crosses a corner of its trapezoid along a motion with
+    ``X`` at the increasing ``times`` (one cycle, cyclic), linear between them."""
+    res = model.evaluate(X, np.zeros_like(X), np.zeros_like(X))
+    params, found = model.params, []
+    for muscle in MUSCLES:
+        if not has_trapezoid(params, muscle):
+            continue
+        length = np.asarray(getattr(res, f"lm{muscle}"), dtype=float)
+        for _, corner in force_length_corners(muscle):
+            d = length - corner(params)
+            i = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
+            found += list(times[i] + (times[i + 1] - times[i]) * d[i] / (d[i] - d[i + 1]))
+    return np.sort(found)
 
 
 def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
@@ -130,6 +151,16 @@ class CollocationProblem:
     def _points_at(self) -> int:
         return self._mesh_at + STATE * self.intervals
 
+    def path(self, x, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        """(times, X) of a solution vector: the orbit's start at ``t0``, the mesh points and
+        the collocation points, in time order."""
+        x = np.asarray(x, dtype=float).ravel()
+        times = np.r_[t0, self.mesh_times, self.point_times]
+        X = np.r_[x[self.knots], x[self._mesh_at:self._points_at:STATE],
+                  x[self._points_at::POINT]]
+        order = np.argsort(times, kind="stable")
+        return times[order], X[order]
+
     def unpack(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(knot values, orbit start, Phi(T)) of a solution vector."""
         x = np.asarray(x, dtype=float).ravel()
@@ -169,7 +200,7 @@ class CollocationProblem:
 
 
 def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
-                        functions: tuple | None = None) -> CollocationProblem:
+                        functions: tuple | None = None, cuts=()) -> CollocationProblem:
     """The Floquet NLP of ``floquet_optimum`` in collocation form on the cycle ``cyc`` with
     the knot matrix ``P``: least effort, ``0 <= Ee <= 1`` at the samples, the orbit start
     within ``reach`` of the trajectory's, x(T) = s, Jury conditions |det Phi| <= r^2 and
@@ -181,7 +212,7 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     pv, dv = ca.DM(model.parameter_vector), ca.DM(model.derived_values)
     tau, C, D = legendre()
     d = tau.size
-    starts, lengths = mesh(cyc.t, cyc.dt, corner_intervals(model, cyc.res))
+    starts, lengths = mesh(cyc.t, cyc.dt, corner_intervals(model, cyc.res), cuts)
     N = starts.size
     n_pts = d * N
     point_times = (starts[:, None] + lengths[:, None] * tau[None, :]).ravel()

@@ -13,7 +13,7 @@ from kneestab._validate import positive, unit_interval
 from kneestab.core import activation_region
 from kneestab.dynamics import ORBIT_OFFSET, Activations, cvodes, equation_of_motion
 from kneestab.errors import InfeasibleError, InputError, KneestabError, OptimisationError
-from kneestab.studies.optimal.collocation import collocation_problem
+from kneestab.studies.optimal.collocation import collocation_problem, crossing_times
 from kneestab.studies.optimal.frozen import closed_form
 from kneestab.studies.optimal.ipopt import ipopt_options, solve, solver_status
 from kneestab.studies.optimal.problem import (
@@ -39,6 +39,9 @@ _START_CONSTANTS = 9
 #: problem restarts from there (``restarts``)
 _LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 #: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
+#: times the collocation mesh is cut anew where the solution's orbit crosses a force-length
+#: corner (the jumps of A), each followed by a solve
+REMESH = 2
 _FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "adaptive", "max_iter": 200}
 
 
@@ -228,21 +231,33 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion)
     x = prob.start(model, cyc, P, w0)
     build = time.perf_counter() - t_build
-    seconds, iterations, history = 0.0, 0, ()
-    for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
-        try:
-            x, f, stats, took, steps = solve(prob.nlp, np.clip(x, prob.lbx, prob.ubx), prob.lbx,
-                                             prob.ubx, prob.lbg, prob.ubg, ipopt, progress,
-                                             prob.options)
-        except RuntimeError as exc:
-            if isinstance(exc, KneestabError):
-                raise
-            raise OptimisationError(f"the Floquet NLP failed to evaluate: "
-                                    f"{str(exc).splitlines()[-1]}") from None
-        converged, status, its = solver_status(stats)
-        seconds, iterations, history = seconds + took, iterations + its, history + steps
-        if status not in _LOCALLY_INFEASIBLE:
+    seconds, iterations, history, cuts = 0.0, 0, (), ()
+    for remesh in range(REMESH + 1):
+        for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
+            try:
+                x, f, stats, took, steps = solve(prob.nlp, np.clip(x, prob.lbx, prob.ubx),
+                                                 prob.lbx, prob.ubx, prob.lbg, prob.ubg, ipopt,
+                                                 progress, prob.options)
+            except RuntimeError as exc:
+                if isinstance(exc, KneestabError):
+                    raise
+                raise OptimisationError(f"the Floquet NLP failed to evaluate: "
+                                        f"{str(exc).splitlines()[-1]}") from None
+            converged, status, its = solver_status(stats)
+            seconds, iterations, history = seconds + took, iterations + its, history + steps
+            if status not in _LOCALLY_INFEASIBLE:
+                break
+        if not converged or remesh == REMESH:
             break
+        # a mesh point where the solution's orbit crosses a force-length corner
+        new = crossing_times(model, *prob.path(x, cyc.t[0]))
+        if len(new) == len(cuts) and np.all(np.abs(new - cuts) < 1e-9 * cyc.period):
+            break
+        cuts = new
+        w_solved = prob.unpack(x)[0]
+        prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion,
+                                   cuts=cuts)
+        x = prob.start(model, cyc, P, np.clip(w_solved, 0, 1))
     x, orbit, phi = prob.unpack(x)
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = clipped("Ef", P @ wk, converged)
