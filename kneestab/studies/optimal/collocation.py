@@ -15,11 +15,13 @@ The constraints are linear in the right-hand side at the points, ``g = G(x, F)``
 from the variant's compiled per-point Jacobian and Hessian (``<variant>_variational_*``): a
 block per point, no colouring of the whole NLP. IPOPT uses the exact Hessian.
 
-Where a muscle length crosses a corner of its force-length trapezoid (Eq. 8) the Jacobian A
-jumps, and an interval across the jump makes an error of about jump x interval length in
-Phi (measured: |mu| 0.5 % off CVODES with the sample intervals of the default bend). The
-sample intervals around every crossing on the trajectory are therefore split ``REFINE``
-times; the orbit crosses within a fraction of a sample interval of the trajectory.
+Where a muscle length crosses a corner of its force-length trapezoid (Eq. 8) A jumps, and
+where V changes sign the force-velocity relation's second derivative does. An interval across
+such a switch loses the method's order: with the sample intervals of the default bend |mu|
+came out 0.5 % off CVODES (a jump), 6e-4 off with the jumps cut but not the sign changes of V.
+So the mesh has a point at every switch: first where the trajectory switches, then
+(``floquet.REMESH``) where the solution's own orbit does, solved again from there; on the
+120-sample bend the NLP's |mu| is then within 1e-6 of CVODES's.
 """
 from __future__ import annotations
 
@@ -33,10 +35,6 @@ from kneestab.kernels import variational_for
 
 #: Gauss-Legendre points per mesh interval
 DEGREE = 3
-#: sample intervals near a force-length corner crossing are split into this many
-REFINE = 32
-#: ... that many sample intervals either side of the one holding the crossing, too
-REFINE_WIDTH = 1
 #: state size of the collocated system: x and vec Phi; and of a point's variables with the
 #: activations (Ee, Ef)
 STATE, POINT = 6, 8
@@ -62,43 +60,25 @@ def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tau, C, D
 
 
-def corner_intervals(model, res) -> list[int]:
-    """Sample intervals ``[t_i, t_i+1]`` (cyclic) in which a muscle length of the trajectory
-    ``res`` crosses a corner of its force-length trapezoid."""
-    params = model.params
-    found = set()
-    for muscle in MUSCLES:
-        if not has_trapezoid(params, muscle):
-            continue
-        length = np.asarray(getattr(res, f"lm{muscle}"), dtype=float)
-        for _, corner in force_length_corners(muscle):
-            side = np.sign(length - corner(params))
-            found.update(np.nonzero(side != np.roll(side, -1))[0].tolist())
-    return sorted(found)
-
-
-def mesh(t: np.ndarray, dt: float, refined, cuts=()) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and lengths of the mesh intervals: the sample intervals, those within
-    ``REFINE_WIDTH`` of an index in ``refined`` split into ``REFINE``, and every interval
-    holding one of the times ``cuts`` split there (a mesh point at each jump of A)."""
-    n = t.size
-    fine = np.zeros(n, dtype=bool)
-    for i in refined:
-        fine[(i + np.arange(-REFINE_WIDTH, REFINE_WIDTH + 1)) % n] = True
-    parts = np.where(fine, REFINE, 1)
-    starts = np.concatenate([t[i] + dt * np.arange(k) / k for i, k in enumerate(parts)])
-    period = n * dt
-    cuts = np.sort(t[0] + np.mod(np.asarray(cuts, dtype=float) - t[0], period))
-    starts = np.union1d(starts, cuts[np.min(np.abs(cuts[:, None] - starts[None, :]), axis=1)
-                                     > 1e-9 * dt] if cuts.size else cuts)
+def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and lengths of the mesh intervals: the sample intervals, each one holding one
+    of the times ``cuts`` split there (a mesh point at each jump of A or of its slope)."""
+    period = t.size * dt
+    cuts = t[0] + np.mod(np.asarray(cuts, dtype=float) - t[0], period)
+    if cuts.size:   # not within rounding of a sample time
+        cuts = cuts[np.min(np.abs(cuts[:, None] - t[None, :]), axis=1) > 1e-9 * dt]
+    starts = np.union1d(t, cuts)
     return starts, np.diff(np.r_[starts, t[0] + period])
 
 
-def crossing_times(model, times: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Times at which a muscle length crosses a corner of its trapezoid along a motion with
-    ``X`` at the increasing ``times`` (one cycle, cyclic), linear between them."""
+def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Times at which a muscle length crosses a corner of its trapezoid, or V changes sign
+    (the force-velocity relation's second derivative jumps), along a motion with ``X``, ``V``
+    at the increasing ``times``, linear between them."""
     res = model.evaluate(X, np.zeros_like(X), np.zeros_like(X))
-    params, found = model.params, []
+    params = model.params
+    i = np.nonzero(np.sign(V[:-1]) != np.sign(V[1:]))[0]
+    found = list(times[i] + (times[i + 1] - times[i]) * V[i] / (V[i] - V[i + 1]))
     for muscle in MUSCLES:
         if not has_trapezoid(params, muscle):
             continue
@@ -151,15 +131,17 @@ class CollocationProblem:
     def _points_at(self) -> int:
         return self._mesh_at + STATE * self.intervals
 
-    def path(self, x, t0: float) -> tuple[np.ndarray, np.ndarray]:
-        """(times, X) of a solution vector: the orbit's start at ``t0``, the mesh points and
+    def path(self, x, t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(times, X, V) of a solution vector: the orbit's start at ``t0``, the mesh points and
         the collocation points, in time order."""
         x = np.asarray(x, dtype=float).ravel()
         times = np.r_[t0, self.mesh_times, self.point_times]
         X = np.r_[x[self.knots], x[self._mesh_at:self._points_at:STATE],
                   x[self._points_at::POINT]]
+        V = np.r_[x[self.knots + 1], x[self._mesh_at + 1:self._points_at:STATE],
+                  x[self._points_at + 1::POINT]]
         order = np.argsort(times, kind="stable")
-        return times[order], X[order]
+        return times[order], X[order], V[order]
 
     def unpack(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(knot values, orbit start, Phi(T)) of a solution vector."""
@@ -212,7 +194,7 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     pv, dv = ca.DM(model.parameter_vector), ca.DM(model.derived_values)
     tau, C, D = legendre()
     d = tau.size
-    starts, lengths = mesh(cyc.t, cyc.dt, corner_intervals(model, cyc.res), cuts)
+    starts, lengths = mesh(cyc.t, cyc.dt, cuts)
     N = starts.size
     n_pts = d * N
     point_times = (starts[:, None] + lengths[:, None] * tau[None, :]).ravel()

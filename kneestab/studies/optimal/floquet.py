@@ -228,10 +228,11 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         w0 = _floquet_start(cyc, P, monodromy_function(cyc, P, tolerance), bound, lo, hi)
     # the orbit's state at t[0] within ORBIT_OFFSET of the trajectory's (as cycle_floquet
     # accepts it)
-    prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion)
+    cuts = crossing_times(model, cyc.t, cyc.res.X, cyc.res.V)  # where the trajectory switches
+    prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion, cuts=cuts)
     x = prob.start(model, cyc, P, w0)
     build = time.perf_counter() - t_build
-    seconds, iterations, history, cuts = 0.0, 0, (), ()
+    seconds, iterations, history = 0.0, 0, ()
     for remesh in range(REMESH + 1):
         for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
             try:
