@@ -40,24 +40,29 @@ def test_legendre_coefficients_are_exact_for_polynomials(degree, rng):
         assert D @ poly(nodes) == pytest.approx(poly(1.0), abs=1e-12)
 
 
-def test_corner_intervals_hold_every_crossing(cycle):
+def test_crossing_times_are_the_switches(cycle):
+    """crossing_times finds each corner crossing of a muscle length and each sign change of
+    V, where the linear interpolation between the samples meets the corner (or 0); the mesh
+    then has a point at each of them."""
     model, res = cycle.model, cycle.res
-    found = collocation.corner_intervals(model, res)
-    if model.flexor == "bi":   # the flexor's length is constant: the extensor's 4 crossings
-        assert len(found) == 4
-    else:
-        assert len(found) == 8
+    found = collocation.crossing_times(model, cycle.t, res.X, res.V)
+    assert np.all(np.diff(found) > 0)
     p = model.params
-    plateau = (p["lopt_e"] - p["dlopt_e"] / 2, p["lopt_e"] + p["dlopt_e"] / 2)
-    for i in found:
-        pair = res.lme[[i, (i + 1) % res.lme.size]], res.lmf[[i, (i + 1) % res.lmf.size]]
-        assert any((a.min() - c) * (a.max() - c) <= 0 for a in pair for c in plateau) or \
-            model.flexor == "mono"
+    corners = [(res.lme, p["lopt_e"] + sign * p["dlopt_e"] / 2) for sign in (-1, 1)]
+    if model.flexor == "mono":   # the biarticular flexor's length does not change
+        corners += [(res.lmf, p["lopt_f"] + sign * p["dlopt_f"] / 2) for sign in (-1, 1)]
+    expected = sum(int(np.sum(np.diff(np.sign(length - c)) != 0)) for length, c in corners)
+    expected += int(np.sum(np.diff(np.sign(res.V)) != 0))
+    assert expected >= 4 and found.size == expected
+    hits = [np.interp(found, cycle.t, length) - c for length, c in corners]
+    hits.append(np.interp(found, cycle.t, res.V) / np.abs(res.V).max())
+    assert np.all(np.min(np.abs(hits), axis=0) < 1e-12)   # each one is a switch
     starts, lengths = collocation.mesh(cycle.t, cycle.dt, found)
-    assert lengths.sum() == pytest.approx(cycle.period, rel=1e-12)
-    np.testing.assert_allclose(np.diff(starts), lengths[:-1], rtol=1e-9)
-    fine = len(found) * (2 * collocation.REFINE_WIDTH + 1)
-    assert starts.size == SAMPLES - fine + fine * collocation.REFINE  # crossings apart
+    on_sample = np.min(np.abs(found[:, None] - cycle.t[None, :]), axis=1) < 1e-9 * cycle.dt
+    assert starts.size == SAMPLES + found.size - on_sample.sum()   # (V = 0 at t = 0, T/2)
+    assert lengths.sum() == pytest.approx(cycle.period, rel=1e-12) and np.all(lengths > 0)
+    assert np.all(np.min(np.abs(starts[:, None] - found[None, :]), axis=0) < 1e-15)
+    np.testing.assert_array_equal(collocation.mesh(cycle.t, cycle.dt, ())[0], cycle.t)
 
 
 def test_assembled_derivatives_equal_casadis(cycle, rng):
@@ -86,34 +91,72 @@ def test_assembled_derivatives_equal_casadis(cycle, rng):
     assert np.abs(np.asarray(ca.DM(H))).max() > 0
 
 
-def _phi_at(cycle, w, monkeypatch=None):
-    """Phi(T) and the orbit of the collocated motion with the knots fixed at w."""
-    import casadi as ca
-    P = knot_matrix(SAMPLES, w.size)
-    prob = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion)
-    lbx, ubx = prob.lbx.copy(), prob.ubx.copy()
-    lbx[:w.size] = ubx[:w.size] = w
-    solver = ca.nlpsol("fixed", "ipopt", prob.nlp, {
-        **prob.options, "print_time": False,
-        "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": 60}})
-    out = solver(x0=np.clip(prob.start(cycle.model, cycle, P, w), lbx, ubx), lbx=lbx,
-                 ubx=ubx, lbg=prob.lbg, ubg=prob.ubg)
-    assert solver.stats()["success"]
-    _, orbit, phi = prob.unpack(out["x"])
-    return phi, orbit
+def _fixed_knot_orbit(prob, x0, knots: int, steps: int = 20) -> np.ndarray:
+    """The collocated periodic orbit for the knot values in ``x0``: Newton on the equality
+    constraints (a square system in everything but the knots)."""
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import spsolve
+    rows = np.nonzero(prob.lbg == prob.ubg)[0]
+    x = np.array(x0, dtype=float)
+    for _ in range(steps):
+        g, J = prob.options["jac_g"](x, [])
+        r, c = J.sparsity().get_triplet()
+        J = csc_matrix((np.array(J.nonzeros()), (r, c)), shape=J.shape).tocsr()[rows][:, knots:]
+        residual = np.asarray(g).ravel()[rows]
+        if np.abs(residual).max() < 1e-12:
+            return x
+        x[knots:] -= spsolve(J.tocsc(), residual)
+    raise AssertionError(f"Newton did not converge: residual {np.abs(residual).max():.2g}")
 
 
-def test_collocated_monodromy_is_cvodes(cycle, monkeypatch):
-    """Phi(T) of the collocated orbit equals cycle_floquet's to 1e-4, on the same orbit;
-    without the refinement at the force-length corners it would not (the jump of A)."""
+def _orbit_on(cycle, P, w, cuts):
+    prob = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion, cuts=cuts)
+    return prob, _fixed_knot_orbit(prob, prob.start(cycle.model, cycle, P, w), w.size)
+
+
+def _settled_orbit(cycle, P, w):
+    """The fixed-knot orbit on the mesh cut at its own switches (twice re-cut, as
+    floquet_optimum does)."""
+    prob, x = _orbit_on(cycle, P, w, collocation.crossing_times(
+        cycle.model, cycle.t, cycle.res.X, cycle.res.V))
+    for _ in range(2):
+        prob, x = _orbit_on(cycle, P, w, prob.switch_times(cycle.model, x))
+    return prob, x
+
+
+def test_collocated_monodromy_is_cvodes(cycle):
+    """Phi(T) of the collocated orbit equals cycle_floquet's on the same orbit to 1e-5
+    (measured: 1e-6, CVODES's own accuracy) when the mesh has a point at each of the orbit's
+    switches; with the sample intervals alone (intervals across jumps of A) it is far off."""
     w = np.full(KNOTS, 0.05)
     P = knot_matrix(SAMPLES, KNOTS)
     Ef = P @ w
-    phi, orbit = _phi_at(cycle, w)
+    prob, x = _settled_orbit(cycle, P, w)
+    _, orbit, phi = prob.unpack(x)
     ref = cycle_floquet(cycle.model, cycle.t, cycle.p + cycle.q * Ef, Ef, cycle.x0, guess=orbit)
     assert np.abs(ref.start - orbit).max() < 1e-7 * np.abs(orbit).max()
-    err = np.abs(phi - ref.monodromy).max() / np.abs(ref.monodromy).max()
-    assert err < 1e-4
-    monkeypatch.setattr(collocation, "REFINE", 1)
-    coarse, _ = _phi_at(cycle, w)
-    assert np.abs(coarse - ref.monodromy).max() / np.abs(ref.monodromy).max() > 10 * err
+    scale = np.abs(ref.monodromy).max()
+    err = np.abs(phi - ref.monodromy).max() / scale
+    assert err < 1e-5
+    np.testing.assert_allclose(np.abs(np.linalg.eigvals(phi)), np.abs(ref.multipliers),
+                               rtol=1e-6)
+    prob, x = _orbit_on(cycle, P, w, ())
+    coarse = prob.unpack(x)[2]
+    assert np.abs(coarse - ref.monodromy).max() / scale > 100 * err
+
+
+def test_warm_start_is_the_solution_on_another_mesh(cycle):
+    """warm_start evaluates a solution's collocation polynomials: on its own mesh it is the
+    solution; on a mesh with a point more in every sample interval it is that mesh's
+    solution to the discretisation error."""
+    w = np.full(KNOTS, 0.05)
+    P = knot_matrix(SAMPLES, KNOTS)
+    coarse, x = _settled_orbit(cycle, P, w)
+    np.testing.assert_allclose(coarse.warm_start(coarse, x), x, rtol=1e-12, atol=1e-12)
+    cuts = np.r_[coarse.switch_times(cycle.model, x), cycle.t + 0.3 * cycle.dt]
+    fine = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion, cuts=cuts)
+    y = fine.warm_start(coarse, x)
+    assert y.size > x.size
+    np.testing.assert_array_equal(y[:KNOTS + 2], x[:KNOTS + 2])
+    newton = _fixed_knot_orbit(fine, y, KNOTS)
+    assert 0 < np.abs(newton - y).max() < 1e-5 * np.abs(y).max()   # measured: 1e-6

@@ -274,18 +274,20 @@ def test_floquet_restart_after_local_infeasibility(model, small_bend, monkeypatc
     """A solve that IPOPT ends as locally infeasible is restarted from its last iterate;
     the restart converges and the independent check agrees."""
     real = optimal.floquet.solve
-    calls = []
+    calls = []   # (start, solution) of every solve
 
-    def first_infeasible(*args, **kwargs):
-        x, f, stats, took, steps = real(*args, **kwargs)
-        calls.append(stats["return_status"])
+    def first_infeasible(nlp, x0, *args, **kwargs):
+        x, f, stats, took, steps = real(nlp, x0, *args, **kwargs)
+        calls.append((np.array(x0), x))
         if len(calls) == 1:
             stats = {**stats, "success": False, "return_status": "Infeasible_Problem_Detected"}
         return x, f, stats, took, steps
 
     monkeypatch.setattr(optimal.floquet, "solve", first_infeasible)
     sol = floquet_optimum(model, *small_bend)
-    assert len(calls) == 2 and sol.restarts == 1 and sol.summary()["restarts"] == 1
+    assert len(calls) >= 2 and sol.restarts == 1 and sol.summary()["restarts"] == 1
+    (_, first), (restart, _) = calls[:2]
+    assert restart.shape == first.shape and np.abs(restart - first).max() < 1e-8  # from there
     sol.require_converged()
     assert sol.spectral_radius <= optimal.DEFAULT_BOUND * (1 + optimal.VERIFY_TOLERANCE)
 

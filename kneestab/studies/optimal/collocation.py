@@ -71,23 +71,45 @@ def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
     return starts, np.diff(np.r_[starts, t[0] + period])
 
 
-def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray) -> np.ndarray:
+def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray, *,
+                   motion=None, steps: int = 40) -> np.ndarray:
     """Times at which a muscle length crosses a corner of its trapezoid, or V changes sign
     (the force-velocity relation's second derivative jumps), along a motion with ``X``, ``V``
-    at the increasing ``times``, linear between them."""
-    res = model.evaluate(X, np.zeros_like(X), np.zeros_like(X))
+    at the increasing ``times``: linear between them or, with ``motion(times) -> (X, V)``,
+    its roots refined by the Illinois method in the interval that brackets each (linear
+    interpolation alone is second order: a cut that far off a jump of A leaves an error of
+    the jump times the offset in Phi)."""
     params = model.params
-    i = np.nonzero(np.sign(V[:-1]) != np.sign(V[1:]))[0]
-    found = list(times[i] + (times[i + 1] - times[i]) * V[i] / (V[i] - V[i + 1]))
-    for muscle in MUSCLES:
-        if not has_trapezoid(params, muscle):
-            continue
-        length = np.asarray(getattr(res, f"lm{muscle}"), dtype=float)
-        for _, corner in force_length_corners(muscle):
-            d = length - corner(params)
-            i = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
-            found += list(times[i] + (times[i + 1] - times[i]) * d[i] / (d[i] - d[i + 1]))
-    return np.sort(found)
+    corners = [(muscle, corner(params)) for muscle in MUSCLES
+               if has_trapezoid(params, muscle) for _, corner in force_length_corners(muscle)]
+
+    def distances(X_, V_):   # (switches, times): each one's distance from its switch
+        zeros = np.zeros_like(X_)
+        res = model.evaluate(X_, zeros, zeros)
+        return np.array([np.asarray(V_, dtype=float)] +
+                        [np.asarray(getattr(res, f"lm{m}"), dtype=float) - c
+                         for m, c in corners])
+
+    d = distances(X, V)
+    which, i = np.nonzero(np.sign(d[:, :-1]) != np.sign(d[:, 1:]))
+    lo, hi, d_lo, d_hi = times[i], times[i + 1], d[which, i], d[which, i + 1]
+    root = lo + (hi - lo) * d_lo / (d_lo - d_hi)
+    if motion is not None and root.size:
+        side = np.zeros(root.size)   # which end the last step replaced: -1 lo, +1 hi
+        for _ in range(steps):   # Illinois: regula falsi, halving an end kept twice
+            d = distances(*motion(root))[which, np.arange(root.size)]
+            right = np.sign(d) == np.sign(d_lo)   # the root is right of this point
+            d_hi = np.where(right & (side == -1), 0.5 * d_hi, d_hi)
+            d_lo = np.where(~right & (side == 1), 0.5 * d_lo, d_lo)
+            lo, d_lo = np.where(right, root, lo), np.where(right, d, d_lo)
+            hi, d_hi = np.where(right, hi, root), np.where(right, d_hi, d)
+            side = np.where(right, -1, 1)
+            new = np.where(d == 0, root, lo + (hi - lo) * d_lo / (d_lo - d_hi))
+            settled = np.all(np.abs(new - root) <= 1e-15 * np.abs(times).max())
+            root = new
+            if settled:
+                break
+    return np.sort(root)
 
 
 def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
@@ -119,9 +141,15 @@ class CollocationProblem:
     knots: int
     intervals: int
     points: int
-    mesh_times: np.ndarray       # ends of the mesh intervals
+    mesh_starts: np.ndarray      # starts of the mesh intervals
+    mesh_lengths: np.ndarray
     point_times: np.ndarray      # collocation points, interval by interval
     point_activations: tuple     # (b, Be, Bf): Ee = b + Be w, Ef = Bf w at the points
+
+    @property
+    def mesh_times(self) -> np.ndarray:
+        """The ends of the mesh intervals (the times of the mesh states M)."""
+        return self.mesh_starts + self.mesh_lengths
 
     @property
     def _mesh_at(self) -> int:
@@ -131,11 +159,11 @@ class CollocationProblem:
     def _points_at(self) -> int:
         return self._mesh_at + STATE * self.intervals
 
-    def path(self, x, t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(times, X, V) of a solution vector: the orbit's start at ``t0``, the mesh points and
-        the collocation points, in time order."""
+    def path(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(times, X, V) of a solution vector: the orbit's start, the mesh points and the
+        collocation points, in time order."""
         x = np.asarray(x, dtype=float).ravel()
-        times = np.r_[t0, self.mesh_times, self.point_times]
+        times = np.r_[self.mesh_starts[0], self.mesh_times, self.point_times]
         X = np.r_[x[self.knots], x[self._mesh_at:self._points_at:STATE],
                   x[self._points_at::POINT]]
         V = np.r_[x[self.knots + 1], x[self._mesh_at + 1:self._points_at:STATE],
@@ -149,6 +177,42 @@ class CollocationProblem:
         K = self.knots
         last = x[self._mesh_at + STATE * (self.intervals - 1):self._points_at]
         return x[:K], x[K:K + 2], last[2:].reshape(2, 2, order="F")
+
+    def switch_times(self, model, x) -> np.ndarray:
+        """``crossing_times`` of a solution's orbit, the roots on its collocation
+        polynomials."""
+        return crossing_times(model, *self.path(x),
+                              motion=lambda times: self.states_at(x, times)[:2])
+
+    def states_at(self, x, times) -> np.ndarray:
+        """(STATE, len(times)) a solution's collocation polynomials (x and vec Phi) at
+        ``times`` in [t0, t0 + period]: in each mesh interval the polynomial through the
+        interval's start and its points."""
+        x = np.asarray(x, dtype=float).ravel()
+        times = np.asarray(times, dtype=float).ravel()
+        tau = legendre()[0]
+        d, N = tau.size, self.intervals
+        M = x[self._mesh_at:self._points_at].reshape(N, STATE).T
+        Z = x[self._points_at:].reshape(-1, POINT).T[:STATE]
+        begin = np.c_[np.r_[x[self.knots:self.knots + 2], _IDENTITY], M[:, :N - 1]]
+        k = np.clip(np.searchsorted(self.mesh_starts, times, side="right") - 1, 0, N - 1)
+        theta = (times - self.mesh_starts[k]) / self.mesh_lengths[k]
+        nodes = np.r_[0.0, tau]
+        out = np.zeros((STATE, times.size))
+        for r in range(d + 1):   # Lagrange polynomial r on the nodes, at theta
+            weight = np.prod([(theta - nodes[q]) / (nodes[r] - nodes[q])
+                              for q in range(d + 1) if q != r], axis=0)
+            value = begin[:, k] if r == 0 else Z[:, d * k + r - 1]
+            out += weight * value
+        return out
+
+    def _vector(self, w, s, states) -> np.ndarray:
+        """The NLP vector of knot values ``w``, orbit start ``s`` and the ``states`` at the
+        mesh ends and then the points; the activations at the points from ``w``."""
+        b, Be, Bf = self.point_activations
+        points = np.vstack([states[:, self.intervals:], b + Be @ w, Bf @ w])
+        return np.r_[w, s, states[:, :self.intervals].ravel(order="F"),
+                     points.ravel(order="F")]
 
     def start(self, model, cyc, P, w0) -> np.ndarray:
         """Initial NLP vector for knot values ``w0``: the motion from the trajectory's start
@@ -174,11 +238,14 @@ class CollocationProblem:
             states[:2] = [np.interp(times, np.r_[cyc.t, cyc.t[0] + cyc.period],
                                     np.r_[a, a[0]]) for a in (cyc.res.X, cyc.res.V)]
             states[2:] = np.array(_IDENTITY)[:, None]
-        b, Be, Bf = self.point_activations
-        u = np.vstack([b + Be @ w0, Bf @ w0])
-        points = np.vstack([states[:, self.intervals:], u])
-        return np.r_[w0, cyc.x0, states[:, :self.intervals].ravel(order="F"),
-                     points.ravel(order="F")]
+        return self._vector(w0, cyc.x0, states)
+
+    def warm_start(self, previous: CollocationProblem, x) -> np.ndarray:
+        """Initial NLP vector from the solution ``x`` of ``previous`` (another mesh of the
+        same cycle): its knots, start and collocation polynomials at this mesh's times."""
+        x = np.asarray(x, dtype=float).ravel()
+        states = previous.states_at(x, np.r_[self.mesh_times, self.point_times])
+        return self._vector(x[:self.knots], x[self.knots:self.knots + 2], states)
 
 
 def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
@@ -262,4 +329,4 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     lbx[K + 2:at:STATE], ubx[K + 2:at:STATE] = lo, hi
     lbx[at::POINT], ubx[at::POINT] = lo, hi
     return CollocationProblem({"x": x, "f": f, "g": g}, options, lbx, ubx, lbg, ubg, K, N,
-                              n_pts, starts + lengths, point_times, (b, Be, Bf))
+                              n_pts, starts, lengths, point_times, (b, Be, Bf))

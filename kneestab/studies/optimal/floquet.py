@@ -41,8 +41,14 @@ _LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 #: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
 #: times the collocation mesh is cut anew where the solution's orbit crosses a force-length
 #: corner (the jumps of A), each followed by a solve
-REMESH = 2
-_FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "adaptive", "max_iter": 200}
+REMESH = 3
+#: the cuts have settled when the orbit's switches move less than this fraction of the
+#: period (the error a cut's offset puts into Phi is about the jump of A times the offset)
+SETTLED = 1e-6
+#: IPOPT's initial barrier parameter on a re-meshed solve: the warm start is near the
+#: optimum, a large barrier would push it off the active Jury condition
+_REMESH_IPOPT = {"mu_init": 1e-6}
+_FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "monotone", "max_iter": 200}
 
 
 def knot_matrix(samples: int, knots: int) -> np.ndarray:
@@ -232,12 +238,14 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion, cuts=cuts)
     x = prob.start(model, cyc, P, w0)
     build = time.perf_counter() - t_build
-    seconds, iterations, history = 0.0, 0, ()
+    seconds, iterations, history, restarted = 0.0, 0, (), 0
     for remesh in range(REMESH + 1):
-        for attempt in range(int(restarts) + 1):  # noqa: B007 (attempt: the restarts taken)
+        for attempt in range(int(restarts) + 1):
+            restarted += attempt > 0
             try:
                 x, f, stats, took, steps = solve(prob.nlp, np.clip(x, prob.lbx, prob.ubx),
-                                                 prob.lbx, prob.ubx, prob.lbg, prob.ubg, ipopt,
+                                                 prob.lbx, prob.ubx, prob.lbg, prob.ubg,
+                                                 {**_REMESH_IPOPT, **ipopt} if remesh else ipopt,
                                                  progress, prob.options)
             except RuntimeError as exc:
                 if isinstance(exc, KneestabError):
@@ -250,15 +258,14 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
                 break
         if not converged or remesh == REMESH:
             break
-        # a mesh point where the solution's orbit crosses a force-length corner
-        new = crossing_times(model, *prob.path(x, cyc.t[0]))
-        if len(new) == len(cuts) and np.all(np.abs(new - cuts) < 1e-9 * cyc.period):
+        # mesh points where the solution's orbit switches (corners crossed, V = 0)
+        new = prob.switch_times(model, x)
+        if len(new) == len(cuts) and np.all(np.abs(new - cuts) < SETTLED * cyc.period):
             break
-        cuts = new
-        w_solved = prob.unpack(x)[0]
+        cuts, previous = new, prob
         prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion,
                                    cuts=cuts)
-        x = prob.start(model, cyc, P, np.clip(w_solved, 0, 1))
+        x = prob.warm_start(previous, x)   # on to the same optimum
     x, orbit, phi = prob.unpack(x)
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = clipped("Ef", P @ wk, converged)
@@ -275,4 +282,4 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         bound=bound, knot_times=cyc.t[0] + cyc.period * np.arange(K) / K, knot_values=wk,
         nlp_multipliers=mu, floquet=flo, verification_error=err, max_deviation=dev,
         timings={"build": build, "solve": seconds, "verify": time.perf_counter() - t_verify},
-        restarts=attempt, history=history)
+        restarts=restarted, history=history)
