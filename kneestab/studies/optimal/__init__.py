@@ -32,18 +32,28 @@ its state ``s`` at t[0] is a decision variable (within ``ORBIT_OFFSET`` of the t
 by the monodromy of a motion that does not close and drifts away.
 ``Ef`` is parametrised by its values at ``knots`` equally spaced knots (periodic linear
 interpolation to the samples; ``0 <= Ef <= 1`` then holds iff it holds at the knots), ``Ee`` by
-Eq. 1 with ``0 <= Ee <= 1`` at every sample. ``Phi`` comes from CVODES integrating Eq. 10
-(``kneestab.dynamics.simulate.equation_of_motion`` with ``compiled=False``, the ``.casadi`` form) together
-with its variational equation ``Phi' = (df/dx) Phi``, ``Phi(0) = I``; the activations are the
-cubic B-splines of ``kneestab.dynamics.simulate.Activations`` through the sample values. For a 2x2
-``Phi`` the spectral radius is at most ``r`` iff (Jury)
+Eq. 1 with ``0 <= Ee <= 1`` at every sample. For a 2x2 ``Phi`` the spectral radius is at most
+``r`` iff (Jury)
 
     |det Phi| <= r^2   and   |tr Phi| <= r + det Phi / r,
 
-smooth constraints used instead of the eigenvalues. IPOPT runs with a limited-memory Hessian
-(first-order sensitivities of the variational equation, by CVODES adjoints). After the solve the
-multipliers are recomputed independently by ``kneestab.dynamics.simulate.cycle_floquet`` and one cycle is
-simulated to measure how well the activations reproduce the trajectory (``max_deviation``).
+smooth constraints used instead of the eigenvalues.
+
+The NLP is in collocation form (``collocation``): Eq. 10 with its variational equation
+``Phi' = (df/dx) Phi``, ``Phi(0) = I``, is collocated at 3 Gauss-Legendre points per mesh
+interval, so the orbit and ``Phi`` along it are variables and periodicity and the Jury
+conditions are constraints on the last mesh state; the activations at the points are the cubic
+B-splines of ``kneestab.dynamics.Activations`` through the sample values, affine in the knots.
+IPOPT runs with the exact Hessian, assembled from the variant's compiled per-point Jacobian and
+Hessian (``generated/<variant>_variational.c``). The mesh is the sample intervals cut at every
+switch of the right-hand side (a muscle length at a corner of its force-length trapezoid,
+where ``A`` jumps; V = 0, where the force-velocity relation's curvature does): first the
+trajectory's, then up to ``floquet.REMESH`` times the solution orbit's own, each re-meshed
+solve started from the previous solution. Without the cuts ``|mu|`` comes out 0.5 % off. After
+the solve the multipliers are recomputed independently by ``kneestab.dynamics.cycle_floquet``
+(CVODES) and one cycle is simulated to measure how well the activations reproduce the
+trajectory (``max_deviation``). The start is chosen by CVODES monodromies
+(``floquet.monodromy_function``), through ``KnotActivations``.
 
 Implementation note: CasADi 3.8's B-spline interpolant with *parametric* values returns
 correct values but zero derivatives with respect to them. B-spline interpolation is linear in
@@ -52,16 +62,12 @@ the data, so the spline is a fixed combination of numeric splines through basis 
 instead of one per sample); the tests check that it equals ``Activations.at`` and that its
 derivatives match finite differences.
 
-Cost: a Floquet solve is dominated by CVODES on the variational equation (expanded to SX):
-about 0.05 s per evaluation of ``Phi`` and 0.35 s per gradient of the Jury constraints (two
-adjoint sweeps) on one core, nearly independent of the number of samples and knots. Measured
-in ``kneestab compare`` (``kneestab.knee_bend(600)``, 20 knots, a 2-core machine, one
-process, 2026-12-17): 23 s for HJ bi (69 IPOPT iterations), 34 s HJ mono (105), 83 s MCR
-mono (54), 140 s MCR bi (108, one restart); restarts included; ``timings`` records build,
-solve and verification; ``comparison.FLOQUET_COST`` keeps these as progress weights; on the
-MCR variants it may also stop without a solution, which is reported. Where it stops is
-sensitive to the last digits: a change of the kernels' results by 1e-15 (rounding) moved
-HJ bi's optimum from J = 0.1278 s to another local one, 0.1173 s. The frozen-time problems
+Cost: IPOPT's sparse linear algebra (MUMPS, about 30,000 variables at 600 samples) dominates;
+an evaluation of the constraints and their derivatives takes 10-40 ms. COST_PLACEHOLDER
+``timings`` records build, solve and verification; ``comparison.FLOQUET_COST`` keeps these as
+progress weights. The problem is not convex: where it stops can depend on the path (HJ mono
+on the default bend of 400 samples: J = 0.1265 s on the trajectory's mesh, 0.1171 s once the
+mesh follows the orbit), and either optimum is checked by CVODES. The frozen-time problems
 take milliseconds.
 
 Errors: bad input raises ``kneestab.InputError``; an empty frozen-time region raises

@@ -20,8 +20,10 @@ where V changes sign the force-velocity relation's second derivative does. An in
 such a switch loses the method's order: with the sample intervals of the default bend |mu|
 came out 0.5 % off CVODES (a jump), 6e-4 off with the jumps cut but not the sign changes of V.
 So the mesh has a point at every switch: first where the trajectory switches, then
-(``floquet.REMESH``) where the solution's own orbit does, solved again from there; on the
-120-sample bend the NLP's |mu| is then within 1e-6 of CVODES's.
+(``floquet.REMESH``) where the solution's own orbit does, each switch a root on the orbit's
+collocation polynomials (``CollocationProblem.switch_times``), solved again from there
+(``warm_start``). With the knots fixed, Phi(T) then equals CVODES's to about 1e-6
+(tests/studies/test_collocation.py).
 """
 from __future__ import annotations
 
@@ -35,6 +37,8 @@ from kneestab.kernels import variational_for
 
 #: Gauss-Legendre points per mesh interval
 DEGREE = 3
+#: mesh intervals over the cycle before the cuts (None: the sample intervals)
+MESH_INTERVALS = None
 #: state size of the collocated system: x and vec Phi; and of a point's variables with the
 #: activations (Ee, Ef)
 STATE, POINT = 6, 8
@@ -60,14 +64,18 @@ def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tau, C, D
 
 
-def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and lengths of the mesh intervals: the sample intervals, each one holding one
-    of the times ``cuts`` split there (a mesh point at each jump of A or of its slope)."""
+def mesh(t: np.ndarray, dt: float, cuts=(), intervals: int | None = None
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and lengths of the mesh intervals: ``intervals`` equal ones over the cycle
+    (default: the sample intervals), each one holding one of the times ``cuts`` split there
+    (a mesh point at each jump of A or of its slope)."""
     period = t.size * dt
+    grid = t if intervals is None else t[0] + period * np.arange(intervals) / intervals
+    step = period / grid.size
     cuts = t[0] + np.mod(np.asarray(cuts, dtype=float) - t[0], period)
-    if cuts.size:   # not within rounding of a sample time
-        cuts = cuts[np.min(np.abs(cuts[:, None] - t[None, :]), axis=1) > 1e-9 * dt]
-    starts = np.union1d(t, cuts)
+    if cuts.size:   # not within rounding of a grid time
+        cuts = cuts[np.min(np.abs(cuts[:, None] - grid[None, :]), axis=1) > 1e-9 * step]
+    starts = np.union1d(grid, cuts)
     return starts, np.diff(np.r_[starts, t[0] + period])
 
 
@@ -261,7 +269,7 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     pv, dv = ca.DM(model.parameter_vector), ca.DM(model.derived_values)
     tau, C, D = legendre()
     d = tau.size
-    starts, lengths = mesh(cyc.t, cyc.dt, cuts)
+    starts, lengths = mesh(cyc.t, cyc.dt, cuts, MESH_INTERVALS)
     N = starts.size
     n_pts = d * N
     point_times = (starts[:, None] + lengths[:, None] * tau[None, :]).ravel()

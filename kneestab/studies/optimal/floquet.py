@@ -38,16 +38,16 @@ _START_CONSTANTS = 9
 #: IPOPT statuses that only say its restoration phase got stuck where it was: the Floquet
 #: problem restarts from there (``restarts``)
 _LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
-#: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
-#: times the collocation mesh is cut anew where the solution's orbit crosses a force-length
-#: corner (the jumps of A), each followed by a solve
+#: times the collocation mesh is cut anew where the solution's orbit switches (a force-length
+#: corner crossed, V = 0), each followed by a solve
 REMESH = 3
 #: the cuts have settled when the orbit's switches move less than this fraction of the
 #: period (the error a cut's offset puts into Phi is about the jump of A times the offset)
-SETTLED = 1e-6
+SETTLED = 1e-4
 #: IPOPT's initial barrier parameter on a re-meshed solve: the warm start is near the
 #: optimum, a large barrier would push it off the active Jury condition
 _REMESH_IPOPT = {"mu_init": 1e-6}
+#: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
 _FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "monotone", "max_iter": 200}
 
 
@@ -191,9 +191,10 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         bound, else the one with the smallest spectral radius).
     progress : callable(done, total, message) or True, optional
     options : mapping, optional
-        IPOPT options (``ipopt.`` prefix optional); defaults ``tol`` 1e-8,
-        ``mu_strategy`` adaptive (14 iterations instead of 68 for hinge-mono on the default
-        bend), ``max_iter`` 200; the exact Hessian.
+        IPOPT options (``ipopt.`` prefix optional) of every solve; defaults ``tol`` 1e-8,
+        ``mu_strategy`` monotone (adaptive is faster on the hinge but stalls on the MCR
+        variants of the default bend), ``max_iter`` 200, and ``mu_init`` 1e-6 on the
+        re-meshed solves, which start near the optimum; the exact Hessian.
     tolerance : float
         CVODES abstol = reltol of the monodromy matrices that choose the start.
     verify : bool
@@ -256,11 +257,13 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
             seconds, iterations, history = seconds + took, iterations + its, history + steps
             if status not in _LOCALLY_INFEASIBLE:
                 break
-        if not converged or remesh == REMESH:
+        # a solve that ran out of iterations usually cycles across a switch its mesh lacks
+        if remesh == REMESH or not (converged or status == "Maximum_Iterations_Exceeded"):
             break
         # mesh points where the solution's orbit switches (corners crossed, V = 0)
         new = prob.switch_times(model, x)
-        if len(new) == len(cuts) and np.all(np.abs(new - cuts) < SETTLED * cyc.period):
+        if converged and len(new) == len(cuts) and \
+                np.all(np.abs(new - cuts) < SETTLED * cyc.period):
             break
         cuts, previous = new, prob
         prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion,
