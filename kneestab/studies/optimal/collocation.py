@@ -257,7 +257,8 @@ class CollocationProblem:
 
 
 def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
-                        functions: tuple | None = None, cuts=()) -> CollocationProblem:
+                        functions: tuple | None = None, cuts=(), modes=None
+                        ) -> CollocationProblem:
     """The Floquet NLP of ``floquet_optimum`` in collocation form on the cycle ``cyc`` with
     the knot matrix ``P``: least effort, ``0 <= Ee <= 1`` at the samples, the orbit start
     within ``reach`` of the trajectory's, x(T) = s, Jury conditions |det Phi| <= r^2 and
@@ -307,18 +308,19 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     # the rhs at the points and its derivatives, per point from the compiled kernels
     nx = x.numel()
     at = K + 2 + STATE * N      # where Y begins in x
-    F_value = rhs_fn.map(n_pts)(Y, pv, dv)
+    extra = [] if modes is None else [ca.DM(modes)]   # per point (prototype)
+    F_value = rhs_fn.map(n_pts)(Y, *extra, pv, dv)
     g = ca.substitute(G, F, F_value)
     G_x = ca.jacobian(G, x)                                   # F enters G linearly
     G_F = ca.DM(ca.Function("G_F", [x], [ca.jacobian(G, F)])(np.zeros(nx)))
-    dF_dx = _block_diagonal(jac_fn.map(n_pts)(Y, pv, dv), jac_fn.sparsity_out(0), at,
+    dF_dx = _block_diagonal(jac_fn.map(n_pts)(Y, *extra, pv, dv), jac_fn.sparsity_out(0), at,
                             STATE * n_pts, nx)
     jacobian = ca.substitute(G_x, F, F_value) + ca.mtimes(G_F, dF_dx)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", G.numel())
     mu = ca.reshape(ca.mtimes(G_F.T, lam_g), STATE, n_pts)
     outer = ca.substitute(lam_f * f + ca.dot(lam_g, G), F, ca.MX.zeros(STATE, n_pts))
     hessian = ca.triu(ca.hessian(outer, x)[0]) + _block_diagonal(
-        hess_fn.map(n_pts)(Y, mu, pv, dv), hess_fn.sparsity_out(0), at, nx, nx)
+        hess_fn.map(n_pts)(Y, *extra, mu, pv, dv), hess_fn.sparsity_out(0), at, nx, nx)
     p = ca.MX.sym("p", 0)
     # no_nlp_grad, calc_lam_p off: nlpsol would differentiate the kernels' map itself
     options = {
