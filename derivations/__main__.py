@@ -7,7 +7,8 @@ Writes (byte-identical on every run with the pinned SymPy/CasADi):
                        of samples (``simd_c``), compiled into the same library
   <variant>_dynamics.c Eq. 10 as an ODE with its derivatives, compiled on first simulation
   <variant>_variational.c  Eq. 10 with its variational equation at one instant, its Jacobian
-                       and Hessian, compiled on the first Floquet optimum (its collocation form)
+                       and Hessian with the piecewise laws' branches held (modes), and the
+                       modes, compiled on the first Floquet optimum (its collocation form)
   <function>.casadi    the same kernels for CasADi's interpreter (no-compiler fallback)
   <variant>.json       inputs, outputs, parameters (defaults, units, sources), the
                        analytical conditions as LaTeX (one line, display blocks, mathtext),

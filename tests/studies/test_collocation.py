@@ -70,15 +70,16 @@ def test_assembled_derivatives_equal_casadis(cycle, rng):
     Hessian of the same NLP built with the SX functions."""
     import casadi as ca
     P = knot_matrix(SAMPLES, KNOTS)
-    prob = collocation.collocation_problem(cycle, P, 0.9, 0.009 * cycle.excursion,
-                                           functions=interpreted(cycle.model))
+    w = rng.uniform(0.02, 0.08, KNOTS)
+    prob = collocation.collocation_problem(
+        cycle, P, 0.9, 0.009 * cycle.excursion, lambda mesh: mesh.start(cycle.model, cycle, P, w),
+        functions=interpreted(cycle.model))
     x, g = prob.nlp["x"], prob.nlp["g"]
     lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())
     J_ref = ca.Function("J", [x], [ca.jacobian(g, x)])
     H_ref = ca.Function("H", [x, lam_f, lam_g],
                         [ca.triu(ca.hessian(lam_f * prob.nlp["f"] + ca.dot(lam_g, g), x)[0])])
-    x0 = prob.start(cycle.model, cycle, P, rng.uniform(0.02, 0.08, KNOTS))
-    x0 = x0 * (1 + 1e-3 * rng.normal(size=x0.size))   # off the start's structure
+    x0 = prob.x0 * (1 + 1e-3 * rng.normal(size=prob.x0.size))   # off the start's structure
     lam = rng.normal(size=g.numel())
     g_val, J = prob.options["jac_g"](x0, [])
     H = prob.options["hess_lag"](x0, [], 0.7, lam)
@@ -109,9 +110,14 @@ def _fixed_knot_orbit(prob, x0, knots: int, steps: int = 20) -> np.ndarray:
     raise AssertionError(f"Newton did not converge: residual {np.abs(residual).max():.2g}")
 
 
-def _orbit_on(cycle, P, w, cuts):
-    prob = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion, cuts=cuts)
-    return prob, _fixed_knot_orbit(prob, prob.start(cycle.model, cycle, P, w), w.size)
+def _orbit_on(cycle, P, w, cuts, previous=None):
+    """The fixed-knot orbit on the mesh cut at ``cuts``, started (and its modes held) from
+    the CVODES motion or from the ``previous`` (problem, solution)."""
+    initial = (lambda mesh: mesh.start(cycle.model, cycle, P, w)) if previous is None else \
+        (lambda mesh: mesh.warm_start(*previous))
+    prob = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion, initial,
+                                           cuts=cuts)
+    return prob, _fixed_knot_orbit(prob, prob.x0, w.size)
 
 
 def _settled_orbit(cycle, P, w):
@@ -120,7 +126,7 @@ def _settled_orbit(cycle, P, w):
     prob, x = _orbit_on(cycle, P, w, collocation.crossing_times(
         cycle.model, cycle.t, cycle.res.X, cycle.res.V))
     for _ in range(2):
-        prob, x = _orbit_on(cycle, P, w, prob.switch_times(cycle.model, x))
+        prob, x = _orbit_on(cycle, P, w, prob.switch_times(cycle.model, x), (prob, x))
     return prob, x
 
 
@@ -154,9 +160,34 @@ def test_warm_start_is_the_solution_on_another_mesh(cycle):
     coarse, x = _settled_orbit(cycle, P, w)
     np.testing.assert_allclose(coarse.warm_start(coarse, x), x, rtol=1e-12, atol=1e-12)
     cuts = np.r_[coarse.switch_times(cycle.model, x), cycle.t + 0.3 * cycle.dt]
-    fine = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion, cuts=cuts)
-    y = fine.warm_start(coarse, x)
+    fine = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion,
+                                           lambda mesh: mesh.warm_start(coarse, x), cuts=cuts)
+    y = fine.x0
     assert y.size > x.size
     np.testing.assert_array_equal(y[:KNOTS + 2], x[:KNOTS + 2])
     newton = _fixed_knot_orbit(fine, y, KNOTS)
     assert 0 < np.abs(newton - y).max() < 1e-5 * np.abs(y).max()   # measured: 1e-6
+
+
+def test_carried_multipliers_follow_their_intervals(cycle, rng):
+    """On its own mesh carried() returns the multipliers as they are (but the periodicity's,
+    which a warm start does not carry); on a mesh with one cut more, each interval takes those
+    of the interval it lies in."""
+    w = np.full(KNOTS, 0.05)
+    P = knot_matrix(SAMPLES, KNOTS)
+    prob, x = _orbit_on(cycle, P, w, ())
+    lam = rng.normal(size=prob.lbg.size), rng.normal(size=prob.lbx.size)
+    g, xx = prob.carried(prob, lam)
+    periodic = np.arange(prob.lbg.size - collocation.JURY - 2, prob.lbg.size - collocation.JURY)
+    np.testing.assert_array_equal(np.delete(g, periodic), np.delete(lam[0], periodic))
+    assert np.all(g[periodic] == 0)
+    np.testing.assert_array_equal(xx, lam[1])
+    cut = cycle.t[7] + 0.4 * cycle.dt
+    split = collocation.collocation_problem(cycle, P, 10.0, 0.009 * cycle.excursion,
+                                            lambda mesh: mesh.warm_start(prob, x), cuts=[cut])
+    g, xx = split.carried(prob, lam)
+    for new, old in ((6, 6), (7, 7), (8, 7), (9, 8)):   # interval 7 is split in two
+        (rows, entries), = split._rows(np.array([new]))
+        (old_rows, old_entries), = prob._rows(np.array([old]))
+        np.testing.assert_array_equal(g[rows], lam[0][old_rows])
+        np.testing.assert_array_equal(xx[entries], lam[1][old_entries])

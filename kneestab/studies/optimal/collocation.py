@@ -27,7 +27,7 @@ collocation polynomials (``CollocationProblem.switch_times``), solved again from
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,11 +37,11 @@ from kneestab.kernels import variational_for
 
 #: Gauss-Legendre points per mesh interval
 DEGREE = 3
-#: mesh intervals over the cycle before the cuts (None: the sample intervals)
-MESH_INTERVALS = None
 #: state size of the collocated system: x and vec Phi; and of a point's variables with the
 #: activations (Ee, Ef)
 STATE, POINT = 6, 8
+#: the Jury conditions, the last constraints
+JURY = 4
 #: vec of the identity, Phi's start
 _IDENTITY = cvodes.IDENTITY_2
 
@@ -64,18 +64,14 @@ def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tau, C, D
 
 
-def mesh(t: np.ndarray, dt: float, cuts=(), intervals: int | None = None
-         ) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and lengths of the mesh intervals: ``intervals`` equal ones over the cycle
-    (default: the sample intervals), each one holding one of the times ``cuts`` split there
-    (a mesh point at each jump of A or of its slope)."""
+def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and lengths of the mesh intervals: the sample intervals, each one holding one
+    of the times ``cuts`` split there (a mesh point at each switch of the right-hand side)."""
     period = t.size * dt
-    grid = t if intervals is None else t[0] + period * np.arange(intervals) / intervals
-    step = period / grid.size
     cuts = t[0] + np.mod(np.asarray(cuts, dtype=float) - t[0], period)
-    if cuts.size:   # not within rounding of a grid time
-        cuts = cuts[np.min(np.abs(cuts[:, None] - grid[None, :]), axis=1) > 1e-9 * step]
-    starts = np.union1d(grid, cuts)
+    if cuts.size:   # not within rounding of a sample time
+        cuts = cuts[np.min(np.abs(cuts[:, None] - t[None, :]), axis=1) > 1e-9 * dt]
+    starts = np.union1d(t, cuts)
     return starts, np.diff(np.r_[starts, t[0] + period])
 
 
@@ -139,13 +135,10 @@ def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
 @dataclass
 class CollocationProblem:
     """The NLP in IPOPT's terms (``nlp``, bounds, ``options`` with the assembled Jacobian
-    and Hessian), its layout and how to start and read it."""
-    nlp: dict
-    options: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
+    and Hessian), its layout and how to start and read it; ``x0`` the initial vector, whose
+    collocation points fix the ``modes`` (one column per point) at which the NLP holds the
+    branches of the piecewise laws."""
+    samples: int
     knots: int
     intervals: int
     points: int
@@ -153,6 +146,14 @@ class CollocationProblem:
     mesh_lengths: np.ndarray
     point_times: np.ndarray      # collocation points, interval by interval
     point_activations: tuple     # (b, Be, Bf): Ee = b + Be w, Ef = Bf w at the points
+    nlp: dict | None = None
+    options: dict | None = None
+    lbx: np.ndarray | None = None
+    ubx: np.ndarray | None = None
+    lbg: np.ndarray | None = None
+    ubg: np.ndarray | None = None
+    x0: np.ndarray | None = None
+    modes: np.ndarray | None = None
 
     @property
     def mesh_times(self) -> np.ndarray:
@@ -191,6 +192,45 @@ class CollocationProblem:
         polynomials."""
         return crossing_times(model, *self.path(x),
                               motion=lambda times: self.states_at(x, times)[:2])
+
+    def carried(self, previous: CollocationProblem, multipliers
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """IPOPT's initial (lam_g, lam_x) on this mesh from the ``multipliers`` of a solution
+        of ``previous`` (another mesh of the cycle): those of the constraints both have (Ee
+        at the samples, the Jury conditions, the knots' and the start's bounds) and, interval
+        by interval, those of the previous interval that holds this one's midpoint (the same
+        interval but where the cuts moved)."""
+        lam_g, lam_x = (np.asarray(a, dtype=float).ravel() for a in multipliers)
+        mid = self.mesh_starts + 0.5 * self.mesh_lengths
+        old = np.clip(np.searchsorted(previous.mesh_starts, mid, side="right") - 1, 0,
+                      previous.intervals - 1)
+        g, x = np.zeros(self.lbg.size), np.zeros(self.lbx.size)
+        n, kept = self.samples, self.knots + 2
+        g[:n], g[-JURY:], x[:kept] = lam_g[:n], lam_g[-JURY:], lam_x[:kept]
+        for new_rows, old_rows in zip(self._rows(np.arange(self.intervals)),
+                                      previous._rows(old)):
+            g[new_rows[0]], x[new_rows[1]] = lam_g[old_rows[0]], lam_x[old_rows[1]]
+        return g, x
+
+    def _rows(self, intervals: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(rows of g, entries of x) of each interval's own constraints and variables, in
+        the same order for every mesh: its points' activations, collocation equations and
+        variables, its continuity and its mesh state."""
+        d, N = DEGREE, self.intervals
+        collocation_at = self.samples + 2 * self.points
+        continuity_at = collocation_at + d * STATE * N
+        comp, two, eight = np.arange(STATE), np.arange(2), np.arange(POINT)
+        out = []
+        for i in intervals:
+            pts = d * i + np.arange(d)
+            rows = np.r_[(self.samples + 2 * pts[:, None] + two).ravel(),
+                         (collocation_at + np.arange(d)[:, None] * STATE * N + STATE * i
+                          + comp).ravel(),
+                         continuity_at + STATE * i + comp]
+            entries = np.r_[self._mesh_at + STATE * i + comp,
+                            (self._points_at + POINT * pts[:, None] + eight).ravel()]
+            out.append((rows, entries))
+        return out
 
     def states_at(self, x, times) -> np.ndarray:
         """(STATE, len(times)) a solution's collocation polynomials (x and vec Phi) at
@@ -256,27 +296,32 @@ class CollocationProblem:
         return self._vector(x[:self.knots], x[self.knots:self.knots + 2], states)
 
 
-def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
-                        functions: tuple | None = None, cuts=(), modes=None
-                        ) -> CollocationProblem:
+def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, initial, *,
+                        functions: tuple | None = None, cuts=()) -> CollocationProblem:
     """The Floquet NLP of ``floquet_optimum`` in collocation form on the cycle ``cyc`` with
     the knot matrix ``P``: least effort, ``0 <= Ee <= 1`` at the samples, the orbit start
     within ``reach`` of the trajectory's, x(T) = s, Jury conditions |det Phi| <= r^2 and
-    |tr Phi| <= r + det Phi / r with r = ``bound``. ``functions``: the per-point rhs, its
-    Jacobian and Hessian (default: the variant's, ``variational_for``)."""
+    |tr Phi| <= r + det Phi / r with r = ``bound``, on the mesh cut at ``cuts``.
+    ``initial(layout) -> x0``: the initial vector on this mesh (``CollocationProblem.start``,
+    ``warm_start``); the branches of the piecewise laws are held at its points' modes.
+    ``functions``: the per-point rhs, its Jacobian, Hessian and modes (default: the
+    variant's, ``variational_for``)."""
     import casadi as ca
     model = cyc.model
-    rhs_fn, jac_fn, hess_fn = functions or variational_for(model.variant)
+    rhs_fn, jac_fn, hess_fn, modes_fn = functions or variational_for(model.variant)
     pv, dv = ca.DM(model.parameter_vector), ca.DM(model.derived_values)
     tau, C, D = legendre()
     d = tau.size
-    starts, lengths = mesh(cyc.t, cyc.dt, cuts, MESH_INTERVALS)
+    starts, lengths = mesh(cyc.t, cyc.dt, cuts)
     N = starts.size
     n_pts = d * N
     point_times = (starts[:, None] + lengths[:, None] * tau[None, :]).ravel()
     basis = Activations(cyc.t, np.zeros(cyc.t.size), np.zeros(cyc.t.size)).basis_at(point_times)
     b, Be, Bf = basis @ cyc.p, basis @ (cyc.q[:, None] * P), basis @ P
     K = P.shape[1]
+    layout = CollocationProblem(cyc.t.size, K, N, n_pts, starts, lengths, point_times, (b, Be, Bf))
+    x0 = np.asarray(initial(layout), dtype=float)
+    held = ca.DM(modes_fn.map(n_pts)(x0[layout._points_at:].reshape(n_pts, POINT).T, pv, dv))
 
     w, s = ca.MX.sym("w", K), ca.MX.sym("s", 2)
     M, Y = ca.MX.sym("M", STATE, N), ca.MX.sym("Y", POINT, n_pts)
@@ -301,26 +346,25 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
                             M[:2, N - 1] - s)
     G = ca.vertcat(ee, equalities, det, -det, tr - det / r, -tr - det / r)
     n_eq = equalities.numel()
-    lbg = np.r_[np.zeros(cyc.t.size), np.zeros(n_eq), np.full(4, -np.inf)]
+    lbg = np.r_[np.zeros(cyc.t.size), np.zeros(n_eq), np.full(JURY, -np.inf)]
     ubg = np.r_[np.ones(cyc.t.size), np.zeros(n_eq), r * r, r * r, r, r]
     f = cyc.dt * (ca.sumsqr(ee) + ca.sumsqr(ef))
 
     # the rhs at the points and its derivatives, per point from the compiled kernels
     nx = x.numel()
     at = K + 2 + STATE * N      # where Y begins in x
-    extra = [] if modes is None else [ca.DM(modes)]   # per point (prototype)
-    F_value = rhs_fn.map(n_pts)(Y, *extra, pv, dv)
+    F_value = rhs_fn.map(n_pts)(Y, held, pv, dv)
     g = ca.substitute(G, F, F_value)
     G_x = ca.jacobian(G, x)                                   # F enters G linearly
     G_F = ca.DM(ca.Function("G_F", [x], [ca.jacobian(G, F)])(np.zeros(nx)))
-    dF_dx = _block_diagonal(jac_fn.map(n_pts)(Y, *extra, pv, dv), jac_fn.sparsity_out(0), at,
+    dF_dx = _block_diagonal(jac_fn.map(n_pts)(Y, held, pv, dv), jac_fn.sparsity_out(0), at,
                             STATE * n_pts, nx)
     jacobian = ca.substitute(G_x, F, F_value) + ca.mtimes(G_F, dF_dx)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", G.numel())
     mu = ca.reshape(ca.mtimes(G_F.T, lam_g), STATE, n_pts)
     outer = ca.substitute(lam_f * f + ca.dot(lam_g, G), F, ca.MX.zeros(STATE, n_pts))
     hessian = ca.triu(ca.hessian(outer, x)[0]) + _block_diagonal(
-        hess_fn.map(n_pts)(Y, *extra, mu, pv, dv), hess_fn.sparsity_out(0), at, nx, nx)
+        hess_fn.map(n_pts)(Y, held, mu, pv, dv), hess_fn.sparsity_out(0), at, nx, nx)
     p = ca.MX.sym("p", 0)
     # no_nlp_grad, calc_lam_p off: nlpsol would differentiate the kernels' map itself
     options = {
@@ -338,5 +382,5 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, *,
     lbx[K:K + 2], ubx[K:K + 2] = cyc.x0 - reach, cyc.x0 + reach
     lbx[K + 2:at:STATE], ubx[K + 2:at:STATE] = lo, hi
     lbx[at::POINT], ubx[at::POINT] = lo, hi
-    return CollocationProblem({"x": x, "f": f, "g": g}, options, lbx, ubx, lbg, ubg, K, N,
-                              n_pts, starts, lengths, point_times, (b, Be, Bf))
+    return replace(layout, nlp={"x": x, "f": f, "g": g}, options=options, lbx=lbx, ubx=ubx,
+                   lbg=lbg, ubg=ubg, x0=x0, modes=np.asarray(held))

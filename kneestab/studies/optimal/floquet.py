@@ -43,12 +43,24 @@ _LOCALLY_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
 REMESH = 3
 #: the cuts have settled when the orbit's switches move less than this fraction of the
 #: period (the error a cut's offset puts into Phi is about the jump of A times the offset)
-SETTLED = 1e-4
-#: IPOPT's initial barrier parameter on a re-meshed solve: the warm start is near the
-#: optimum, a large barrier would push it off the active Jury condition
-_REMESH_IPOPT = {"mu_init": 1e-6}
+SETTLED = 1e-5
+#: IPOPT on a re-meshed solve: it starts at the previous solution with its multipliers of the
+#: constraints both meshes have (``CollocationProblem.carried``), near the optimum; without
+#: them IPOPT's least-squares multipliers and a large barrier push it off the active Jury
+#: condition (MCR bi, 600 samples: no convergence against 17 iterations)
+_WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6,
+               "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
 #: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
 _FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "monotone", "max_iter": 200}
+
+
+def _settled(new: np.ndarray, old: np.ndarray, period: float) -> bool:
+    """Whether the switch times ``new`` are ``old`` to ``SETTLED`` of the period (on the
+    circle: a switch near t[0] may wrap)."""
+    if len(new) != len(old):
+        return False
+    gap = np.abs(np.asarray(new)[:, None] - np.asarray(old)[None, :]) % period
+    return bool(np.all(np.minimum(gap, period - gap).min(axis=1) < SETTLED * period))
 
 
 def knot_matrix(samples: int, knots: int) -> np.ndarray:
@@ -235,19 +247,21 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
         w0 = _floquet_start(cyc, P, monodromy_function(cyc, P, tolerance), bound, lo, hi)
     # the orbit's state at t[0] within ORBIT_OFFSET of the trajectory's (as cycle_floquet
     # accepts it)
+    reach = 0.9 * ORBIT_OFFSET * cyc.excursion
     cuts = crossing_times(model, cyc.t, cyc.res.X, cyc.res.V)  # where the trajectory switches
-    prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion, cuts=cuts)
-    x = prob.start(model, cyc, P, w0)
+    prob = collocation_problem(cyc, P, bound, reach,
+                               lambda mesh: mesh.start(model, cyc, P, w0), cuts=cuts)
+    x, warm = prob.x0, None
     build = time.perf_counter() - t_build
     seconds, iterations, history, restarted = 0.0, 0, (), 0
     for remesh in range(REMESH + 1):
         for attempt in range(int(restarts) + 1):
             restarted += attempt > 0
             try:
-                x, f, stats, took, steps = solve(prob.nlp, np.clip(x, prob.lbx, prob.ubx),
-                                                 prob.lbx, prob.ubx, prob.lbg, prob.ubg,
-                                                 {**_REMESH_IPOPT, **ipopt} if remesh else ipopt,
-                                                 progress, prob.options)
+                x, f, stats, took, steps, lam = solve(
+                    prob.nlp, np.clip(x, prob.lbx, prob.ubx), prob.lbx, prob.ubx, prob.lbg,
+                    prob.ubg, ipopt if warm is None else {**_WARM_IPOPT, **ipopt}, progress,
+                    prob.options, warm)
             except RuntimeError as exc:
                 if isinstance(exc, KneestabError):
                     raise
@@ -257,18 +271,18 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
             seconds, iterations, history = seconds + took, iterations + its, history + steps
             if status not in _LOCALLY_INFEASIBLE:
                 break
-        # a solve that ran out of iterations usually cycles across a switch its mesh lacks
-        if remesh == REMESH or not (converged or status == "Maximum_Iterations_Exceeded"):
+            warm = None   # restarted from the iterate with IPOPT's own multipliers
+        if remesh == REMESH or not converged:
             break
         # mesh points where the solution's orbit switches (corners crossed, V = 0)
         new = prob.switch_times(model, x)
-        if converged and len(new) == len(cuts) and \
-                np.all(np.abs(new - cuts) < SETTLED * cyc.period):
+        if _settled(new, cuts, cyc.period):
             break
-        cuts, previous = new, prob
-        prob = collocation_problem(cyc, P, bound, 0.9 * ORBIT_OFFSET * cyc.excursion,
-                                   cuts=cuts)
-        x = prob.warm_start(previous, x)   # on to the same optimum
+        old_prob = prob
+        prob = collocation_problem(cyc, P, bound, reach,
+                                   lambda mesh, old=prob, solved=x: mesh.warm_start(old, solved),
+                                   cuts=new)
+        x, warm, cuts = prob.x0, prob.carried(old_prob, lam), new   # on to the same optimum
     x, orbit, phi = prob.unpack(x)
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = clipped("Ef", P @ wk, converged)

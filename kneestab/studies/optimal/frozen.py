@@ -117,7 +117,7 @@ def frozen_time_optimum(model, t, X, V, FG, *, start=None, progress=None, option
     ubg = np.r_[np.ones(n), -k / scale]
     lbx, ubx = np.zeros(n), np.ones(n)
     build = time.perf_counter() - t_build
-    x, f, stats, seconds, history = solve(nlp, x0, lbx, ubx, lbg, ubg, ipopt, progress)
+    x, f, stats, seconds, history, _ = solve(nlp, x0, lbx, ubx, lbg, ubg, ipopt, progress)
     converged, status, iterations = solver_status(stats)
     Ef = clipped("Ef", x, converged)
     Ee = clipped("Ee", cyc.p + cyc.q * Ef, converged)

@@ -84,11 +84,12 @@ def _iteration_callback(fn: ProgressFn, total: int, nx, ng, lbx, ubx, lbg, ubg):
 
 
 def solve(nlp: dict, x0, lbx, ubx, lbg, ubg, ipopt: dict, progress: ProgressFn | None,
-          functions: dict | None = None):
-    """Run IPOPT; returns (x, f, stats, seconds, history): ``history`` the (iteration,
-    objective, infeasibility) of every iteration when ``progress`` is given, else empty.
-    ``functions``: nlpsol's own derivative functions (``jac_g``, ``hess_lag``) instead of
-    those CasADi would derive from ``nlp``."""
+          functions: dict | None = None, multipliers=None):
+    """Run IPOPT; returns (x, f, stats, seconds, history, multipliers): ``history`` the
+    (iteration, objective, infeasibility) of every iteration when ``progress`` is given, else
+    empty; ``multipliers`` (lam_g, lam_x) of the solution. ``multipliers`` given: IPOPT's
+    initial ones (with its option ``warm_start_init_point``). ``functions``: nlpsol's own derivative functions
+    (``jac_g``, ``hess_lag``) instead of those CasADi would derive from ``nlp``."""
     import casadi as ca
     nx, ng = nlp["x"].numel(), nlp["g"].numel()
     opts = {"print_time": False, "ipopt": {**_IPOPT_QUIET, **ipopt}, **(functions or {})}
@@ -98,17 +99,20 @@ def solve(nlp: dict, x0, lbx, ubx, lbg, ubg, ipopt: dict, progress: ProgressFn |
         callback = _iteration_callback(progress, total, nx, ng, lbx, ubx, lbg, ubg)
         opts["iteration_callback"] = callback
     solver = ca.nlpsol("kneestab_optimal", "ipopt", nlp, opts)
-    start = time.perf_counter()
+    began = time.perf_counter()
     try:
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        start = {} if multipliers is None else {"lam_g0": multipliers[0],
+                                                 "lam_x0": multipliers[1]}
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
     finally:
         if progress is print_progress:  # end its line, rewritten in place until here
             print(file=sys.stderr, flush=True)
-    seconds = time.perf_counter() - start
+    seconds = time.perf_counter() - began
     if callback is not None and callback.error is not None:
         raise callback.error
     history = tuple(callback.history) if callback is not None else ()
-    return np.asarray(sol["x"]).ravel(), float(sol["f"]), solver.stats(), seconds, history
+    lam = (np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel())
+    return np.asarray(sol["x"]).ravel(), float(sol["f"]), solver.stats(), seconds, history, lam
 
 
 def solver_status(stats) -> tuple[bool, str, int]:
