@@ -277,11 +277,11 @@ def test_floquet_restart_after_local_infeasibility(model, small_bend, monkeypatc
     calls = []   # (start, solution) of every solve
 
     def first_infeasible(nlp, x0, *args, **kwargs):
-        x, f, stats, took, steps = real(nlp, x0, *args, **kwargs)
+        x, f, stats, took, steps, lam = real(nlp, x0, *args, **kwargs)
         calls.append((np.array(x0), x))
         if len(calls) == 1:
             stats = {**stats, "success": False, "return_status": "Infeasible_Problem_Detected"}
-        return x, f, stats, took, steps
+        return x, f, stats, took, steps, lam
 
     monkeypatch.setattr(optimal.floquet, "solve", first_infeasible)
     sol = floquet_optimum(model, *small_bend)

@@ -297,13 +297,15 @@ class CollocationProblem:
 
 
 def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, initial, *,
-                        functions: tuple | None = None, cuts=()) -> CollocationProblem:
+                        functions: tuple | None = None, cuts=(), motion=None
+                        ) -> CollocationProblem:
     """The Floquet NLP of ``floquet_optimum`` in collocation form on the cycle ``cyc`` with
     the knot matrix ``P``: least effort, ``0 <= Ee <= 1`` at the samples, the orbit start
     within ``reach`` of the trajectory's, x(T) = s, Jury conditions |det Phi| <= r^2 and
     |tr Phi| <= r + det Phi / r with r = ``bound``, on the mesh cut at ``cuts``.
     ``initial(layout) -> x0``: the initial vector on this mesh (``CollocationProblem.start``,
-    ``warm_start``); the branches of the piecewise laws are held at its points' modes.
+    ``warm_start``); the branches of the piecewise laws are held at its points' modes, or
+    at those of ``motion(times) -> (X, V)`` (the motion whose switches are the ``cuts``).
     ``functions``: the per-point rhs, its Jacobian, Hessian and modes (default: the
     variant's, ``variational_for``)."""
     import casadi as ca
@@ -321,7 +323,10 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, ini
     K = P.shape[1]
     layout = CollocationProblem(cyc.t.size, K, N, n_pts, starts, lengths, point_times, (b, Be, Bf))
     x0 = np.asarray(initial(layout), dtype=float)
-    held = ca.DM(modes_fn.map(n_pts)(x0[layout._points_at:].reshape(n_pts, POINT).T, pv, dv))
+    at_points = x0[layout._points_at:].reshape(n_pts, POINT).T.copy()
+    if motion is not None:
+        at_points[:2] = motion(point_times)
+    held = ca.DM(modes_fn.map(n_pts)(at_points, pv, dv))
 
     w, s = ca.MX.sym("w", K), ca.MX.sym("s", 2)
     M, Y = ca.MX.sym("M", STATE, N), ca.MX.sym("Y", POINT, n_pts)

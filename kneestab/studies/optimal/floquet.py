@@ -50,8 +50,11 @@ SETTLED = 1e-5
 #: condition (MCR bi, 600 samples: no convergence against 17 iterations)
 _WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6,
                "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
-#: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py)
-_FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "monotone", "max_iter": 200}
+#: IPOPT defaults of the Floquet problem (exact Hessian, collocation.py). MUMPS with the AMD
+#: ordering: its automatic choice took 50x longer per factorisation on HJ bi's KKT system
+#: (600 samples: 51 s against 1 s for 6 iterations)
+_FLOQUET_IPOPT = {"tol": 1e-8, "mu_strategy": "monotone", "max_iter": 200,
+                  "mumps_pivot_order": 0}
 
 
 def _settled(new: np.ndarray, old: np.ndarray, period: float) -> bool:
@@ -205,8 +208,9 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     options : mapping, optional
         IPOPT options (``ipopt.`` prefix optional) of every solve; defaults ``tol`` 1e-8,
         ``mu_strategy`` monotone (adaptive is faster on the hinge but stalls on the MCR
-        variants of the default bend), ``max_iter`` 200, and ``mu_init`` 1e-6 on the
-        re-meshed solves, which start near the optimum; the exact Hessian.
+        variants of the default bend), ``max_iter`` 200, ``mumps_pivot_order`` 0 (AMD), and
+        on the re-meshed solves a warm start with the previous multipliers
+        (``warm_start_init_point``, ``mu_init`` 1e-6); the exact Hessian.
     tolerance : float
         CVODES abstol = reltol of the monodromy matrices that choose the start.
     verify : bool
@@ -250,7 +254,8 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     reach = 0.9 * ORBIT_OFFSET * cyc.excursion
     cuts = crossing_times(model, cyc.t, cyc.res.X, cyc.res.V)  # where the trajectory switches
     prob = collocation_problem(cyc, P, bound, reach,
-                               lambda mesh: mesh.start(model, cyc, P, w0), cuts=cuts)
+                               lambda mesh: mesh.start(model, cyc, P, w0), cuts=cuts,
+                               motion=cyc.motion)   # its modes, the cuts' motion
     x, warm = prob.x0, None
     build = time.perf_counter() - t_build
     seconds, iterations, history, restarted = 0.0, 0, (), 0

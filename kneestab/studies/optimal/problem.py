@@ -40,6 +40,13 @@ class CycleProblem:
     def x0(self) -> np.ndarray:
         return np.array([self.res.X[0], self.res.V[0]])
 
+    def motion(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(X, V) of the trajectory at ``times``, periodic and linear between the samples (as
+        ``collocation.crossing_times`` finds its switches)."""
+        ends = np.r_[self.t, self.t[0] + self.period]
+        tau = self.t[0] + np.mod(np.asarray(times, dtype=float) - self.t[0], self.period)
+        return tuple(np.interp(tau, ends, np.r_[a, a[0]]) for a in (self.res.X, self.res.V))
+
     @property
     def excursion(self) -> np.ndarray:
         """Ranges of X and V over the cycle (scales of the closure constraint)."""
