@@ -12,12 +12,10 @@ from kneestab.cli._out import add_out_arguments, command_line, prepare_out
 
 LABEL = "compare"
 #: measured on the project's 2-core machine with the defaults (600 samples, all four
-#: variants, 2026-12-17, the machine shared): 5.1 min in one process, 4.7 min of it the
-#: Floquet optima; 3.2 min with two workers
+#: variants, 2026-12-17): 85 s with two workers
 NO_OPTIMUM_HELP = ("skip the optimal co-activation (IPOPT; measured on a 2-core machine at "
-                   "600 samples: 23 s for HJ bi, 34 s HJ mono, 83 s MCR mono, 140 s MCR bi, "
-                   "89 %% of the work; the comparison takes about 3 min on two cores with "
-                   "it, under 1 min without)")
+                   "600 samples: 8-18 s per variant; the comparison takes about 1.5 min on "
+                   "two cores with it)")
 #: the columns of --trajectory, with their units
 TRAJECTORY_COLUMNS = {"t": "s", "X": "m", "V": "m/s", "FG": "N"}
 

@@ -50,8 +50,8 @@ REASONS = {
     "other": "other",
 }
 #: measured cost in seconds of the steps of :func:`compare` per variant (``kneestab compare``,
-#: default knee bend, 600 samples, 2-core machine: 11.3 min in all, 10.4 of them the Floquet
-#: optima; the cycle study's: ``cycle.COST``), the progress weights
+#: default knee bend, 600 samples, 2-core machine; the cycle study's: ``cycle.COST``, the
+#: optima's: ``optimal.effort_steps``), the progress weights
 COST = {"evaluate": 0.2, "sweeps": 0.2, "sensitivities": 0.3, "checks": 0.1}
 
 
@@ -380,9 +380,8 @@ def compare(t=None, X=None, V=None, FG=None, *, params: dict | None = None,
     and its recovery from perturbations (``kneestab.studies.cycle.study``; needs ``t``), and the
     parameter sensitivities of max Re lambda (``kneestab.studies.sensitivity``); with ``optimum``
     also the effort of the minimal solution, the frozen-time and the Floquet optimum
-    (``kneestab.studies.optimal``, IPOPT; measured at 600 samples on 2 cores: 36 s for HJ bi
-    to 7 min for MCR bi, 90 % of the comparison's 11 min) and the Floquet optimum's
-    perturbation responses.
+    (``kneestab.studies.optimal``, IPOPT; measured at 600 samples on 2 cores: 8-18 s per
+    variant) and the Floquet optimum's perturbation responses.
     ``progress(done, total, message)`` hears of every step, naming the variant and the step
     (``"MCR bi (4/4): Floquet optimum (IPOPT)"``), ``total`` known up front and the steps
     weighted by their measured cost (:data:`COST`, ``cycle.COST``, ``optimal.COST``), so

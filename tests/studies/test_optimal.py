@@ -222,10 +222,11 @@ def test_floquet_optimum_on_the_default_bend(model, default_bend, default_compar
     sol.require_converged()
     assert sol.converged and sol.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     bound = optimal.DEFAULT_BOUND
-    # the independent check: cycle_floquet on the solution, and the NLP's own Phi
+    # the independent check: cycle_floquet on the solution, and the NLP's own Phi (its mesh
+    # cut at the orbit's switches; measured 2.2e-4 apart at these 120 samples, 3e-5 at 600)
     assert sol.spectral_radius <= bound * (1 + optimal.VERIFY_TOLERANCE)
     np.testing.assert_allclose(np.abs(sol.floquet.multipliers), np.abs(sol.nlp_multipliers),
-                               rtol=1e-3, atol=1e-4)
+                               rtol=5e-4, atol=1e-5)
     # the activations' periodic orbit reproduces the trajectory (it may start within
     # ORBIT_OFFSET = 1 % of the excursion of the trajectory's start; measured: 0.3 mm)
     assert sol.max_deviation < 1e-3
@@ -290,6 +291,30 @@ def test_floquet_restart_after_local_infeasibility(model, small_bend, monkeypatc
     assert restart.shape == first.shape and np.abs(restart - first).max() < 1e-8  # from there
     sol.require_converged()
     assert sol.spectral_radius <= optimal.DEFAULT_BOUND * (1 + optimal.VERIFY_TOLERANCE)
+
+
+def test_floquet_keeps_the_last_mesh_when_a_remesh_fails(model, default_bend, monkeypatch):
+    """A re-meshed solve that does not converge leaves the previous mesh's converged solution,
+    which the independent check then examines."""
+    real = optimal.floquet.solve
+    calls = []
+
+    def second_fails(*args, **kwargs):
+        x, f, stats, took, steps, lam = real(*args, **kwargs)
+        calls.append(f)
+        if len(calls) == 2:
+            stats = {**stats, "success": False, "return_status": "Maximum_Iterations_Exceeded"}
+            x = x + 1e-3   # not the solution
+        return x, f, stats, took, steps, lam
+
+    monkeypatch.setattr(optimal.floquet, "solve", second_fails)
+    sol = floquet_optimum(model, *default_bend)   # its orbit's switches are not the bend's
+    assert len(calls) == 2 and sol.converged and sol.status == "Solve_Succeeded"
+    assert sol.effort == pytest.approx(calls[0], rel=1e-9)
+    # the check ran on it (here the first mesh's orbit, cut where the bend switches, is
+    # too coarse for cycle_floquet's closure: it says so)
+    assert sol.verification_error != "solver did not converge"
+    assert sol.floquet is not None or "periodic orbit" in sol.verification_error
 
 
 def test_floquet_non_convergence(model, small_bend):

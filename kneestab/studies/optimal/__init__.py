@@ -63,7 +63,11 @@ instead of one per sample); the tests check that it equals ``Activations.at`` an
 derivatives match finite differences.
 
 Cost: IPOPT's sparse linear algebra (MUMPS, about 30,000 variables at 600 samples) dominates;
-an evaluation of the constraints and their derivatives takes 10-40 ms. COST_PLACEHOLDER
+an evaluation of the constraints and their derivatives takes 10-40 ms. Measured on the
+default bend (``kneestab.knee_bend(600)``, 20 knots, a 2-core machine, two variants at a time,
+2026-12-17), re-meshed solves included: 8.6 s for HJ mono (31 IPOPT iterations over 2 solves),
+8.2 s HJ bi (32), 18.3 s MCR mono (55 over 3), 18.2 s MCR bi (59 over 3); the CVODES shooting
+form this replaced took 23-140 s.
 ``timings`` records build, solve and verification; ``comparison.FLOQUET_COST`` keeps these as
 progress weights. The problem is not convex: where it stops can depend on the path (HJ mono
 on the default bend of 400 samples: J = 0.1265 s on the trajectory's mesh, 0.1171 s once the

@@ -30,8 +30,8 @@ from kneestab.studies.optimal.results import (
 #: default knee bend, 600 samples, 2-core machine, one process, 2026-12-17), the progress
 #: weights and the order in which ``compare``'s workers take the variants; the Floquet
 #: optimum per variant (the others: their mean), 89 % of the comparison's work
-COST = {"paper minimum": 0.1, "frozen-time optimum": 0.1, "Floquet optimum": 70.0}
-FLOQUET_COST = {"hinge_mono": 34.0, "hinge_bi": 23.0, "mcr_mono": 83.0, "mcr_bi": 140.0}
+COST = {"paper minimum": 0.1, "frozen-time optimum": 0.1, "Floquet optimum": 13.0}
+FLOQUET_COST = {"hinge_mono": 8.6, "hinge_bi": 8.2, "mcr_mono": 18.3, "mcr_bi": 18.2}
 
 
 def steps(variant: str | None = None) -> list[tuple[str, float]]:

@@ -256,7 +256,7 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
     prob = collocation_problem(cyc, P, bound, reach,
                                lambda mesh: mesh.start(model, cyc, P, w0), cuts=cuts,
                                motion=cyc.motion)   # its modes, the cuts' motion
-    x, warm = prob.x0, None
+    x, warm, solved = prob.x0, None, None   # solved: the last converged mesh's solution
     build = time.perf_counter() - t_build
     seconds, iterations, history, restarted = 0.0, 0, (), 0
     for remesh in range(REMESH + 1):
@@ -277,17 +277,19 @@ def floquet_optimum(model, t, X, V, FG, *, bound: float = DEFAULT_BOUND,
             if status not in _LOCALLY_INFEASIBLE:
                 break
             warm = None   # restarted from the iterate with IPOPT's own multipliers
+        if remesh and not converged:   # keep the last mesh's solution (verified below)
+            prob, x, f, converged, status = solved
+            break
         if remesh == REMESH or not converged:
             break
+        solved = prob, x, f, converged, status
         # mesh points where the solution's orbit switches (corners crossed, V = 0)
         new = prob.switch_times(model, x)
         if _settled(new, cuts, cyc.period):
             break
-        old_prob = prob
         prob = collocation_problem(cyc, P, bound, reach,
-                                   lambda mesh, old=prob, solved=x: mesh.warm_start(old, solved),
-                                   cuts=new)
-        x, warm, cuts = prob.x0, prob.carried(old_prob, lam), new   # on to the same optimum
+                                   lambda mesh, old=prob, x=x: mesh.warm_start(old, x), cuts=new)
+        x, warm, cuts = prob.x0, prob.carried(solved[0], lam), new   # on to the same optimum
     x, orbit, phi = prob.unpack(x)
     wk = np.clip(x, 0.0, 1.0) if converged else x
     Ef = clipped("Ef", P @ wk, converged)
