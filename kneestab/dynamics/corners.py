@@ -1,7 +1,7 @@
 """Where the Jacobian of Eq. 10 jumps: the force-length trapezoid (Eq. 8) is only continuous
 at its corners, so A(t) is discontinuous when a muscle length crosses one (the Floquet
 sensitivities add a saltation term there, the collocation form of the Floquet optimum
-refines its mesh there)."""
+cuts its mesh there)."""
 from __future__ import annotations
 
 #: the muscles whose trapezoid a model may have, by parameter suffix

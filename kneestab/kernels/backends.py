@@ -258,9 +258,10 @@ class Kernels:
         return self._external(variant, "dynamics", [name], "simulating")[0]
 
     def variational(self, variant: str) -> tuple:
-        """Eq. 10 with its variational equation at one instant, its Jacobian and Hessian
-        (``<variant>_variational``, ``_jacobian``, ``_hessian``) as CasADi Functions, compiled
-        or interpreted like :meth:`dynamics`."""
+        """Eq. 10 with its variational equation at one instant, its Jacobian and Hessian,
+        with the piecewise laws' branches held at given modes, and the modes of a point
+        (``<variant>_variational``, ``_jacobian``, ``_hessian``, ``_modes``) as CasADi
+        Functions, compiled or interpreted like :meth:`dynamics`."""
         names = self.artefacts.variants[variant]["variational"]["functions"]
         return self._external(variant, "variational", names, "optimising")
 
@@ -311,8 +312,8 @@ def dynamics_for(variant: str):
 
 
 def variational_for(variant: str) -> tuple:
-    """Eq. 10 with its variational equation, its Jacobian and Hessian at one instant, as
-    CasADi Functions (see Kernels.variational)."""
+    """Eq. 10 with its variational equation, its Jacobian, Hessian and modes at one instant,
+    as CasADi Functions (see Kernels.variational)."""
     return kernels().variational(variant)
 
 

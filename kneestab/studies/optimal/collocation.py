@@ -22,8 +22,16 @@ came out 0.5 % off CVODES (a jump), 6e-4 off with the jumps cut but not the sign
 So the mesh has a point at every switch: first where the trajectory switches, then
 (``floquet.REMESH``) where the solution's own orbit does, each switch a root on the orbit's
 collocation polynomials (``CollocationProblem.switch_times``), solved again from there
-(``warm_start``). With the knots fixed, Phi(T) then equals CVODES's to about 1e-6
-(tests/studies/test_collocation.py).
+(``warm_start``, with the previous multipliers: ``carried``). With the knots fixed, Phi(T)
+then equals CVODES's to about 1e-6 (tests/studies/test_collocation.py).
+
+On one mesh the NLP holds the branches of the piecewise laws (the force-length segment, the
+concentric or eccentric side, the kernels' guards) at the modes of its initial vector's points
+(``derivations.dynamics.with_modes``): a point may not change branch between iterations, so
+the NLP is smooth. Where the branches were chosen from the state, a point next to a corner
+flipped across it from one iteration to the next and IPOPT cycled (MCR bi, 600 samples: the
+infeasibility alternating between 1e-6 and 0.08). Each re-mesh takes the modes of the last
+solution, whose switches its cuts are, so the final modes are the true ones.
 """
 from __future__ import annotations
 
@@ -90,9 +98,9 @@ def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray, *,
     def distances(X_, V_):   # (switches, times): each one's distance from its switch
         zeros = np.zeros_like(X_)
         res = model.evaluate(X_, zeros, zeros)
+        lengths = {"e": res.lme, "f": res.lmf}
         return np.array([np.asarray(V_, dtype=float)] +
-                        [np.asarray(getattr(res, f"lm{m}"), dtype=float) - c
-                         for m, c in corners])
+                        [np.asarray(lengths[m], dtype=float) - c for m, c in corners])
 
     d = distances(X, V)
     which, i = np.nonzero(np.sign(d[:, :-1]) != np.sign(d[:, 1:]))
