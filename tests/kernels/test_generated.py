@@ -105,6 +105,8 @@ def test_wheel_ships_generated_files(tmp_path):
     probe = ("import kneestab, pathlib; m = kneestab.Model(); "
              "r = m.evaluate([0.75], [0.0], [735.75]); "
              "kneestab.kernels.backends.dynamics_for(m.variant); "
+             "assert all(f.class_name() == 'External' "
+             "for f in kneestab.kernels.backends.variational_for(m.variant)); "
              "print(pathlib.Path(kneestab.__file__).parent, m.backend, r.Ge[0])")
     env = {**os.environ, "PYTHONPATH": str(target), "KNEESTAB_CACHE": str(tmp_path / "cache"),
            "PYTHONDONTWRITEBYTECODE": "1"}
