@@ -291,8 +291,7 @@ class CollocationProblem:
         if path is not None and np.isfinite(path).all():
             states[:, order] = path
         else:
-            states[:2] = [np.interp(times, np.r_[cyc.t, cyc.t[0] + cyc.period],
-                                    np.r_[a, a[0]]) for a in (cyc.res.X, cyc.res.V)]
+            states[:2] = cyc.motion(times)
             states[2:] = np.array(_IDENTITY)[:, None]
         return self._vector(w0, cyc.x0, states)
 
