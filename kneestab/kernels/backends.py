@@ -210,7 +210,7 @@ class Kernels:
     def __init__(self, art: Artefacts, choice: str):
         self.artefacts, self.choice = art, choice
         self._compiled: dict[str, CompiledBackend] = {}
-        self._dynamics: dict = {}
+        self._externals: dict = {}
         self._interpreter = InterpreterBackend(art)
         self._warned = False
         self._lock = threading.Lock()
@@ -269,8 +269,8 @@ class Kernels:
         import casadi
 
         with self._lock:
-            if all(n in self._dynamics for n in names):
-                return tuple(self._dynamics[n] for n in names)
+            if all(n in self._externals for n in names):
+                return tuple(self._externals[n] for n in names)
         fns = None
         if isinstance(self.for_variant(variant), CompiledBackend):
             try:
@@ -286,7 +286,7 @@ class Kernels:
         if fns is None:
             fns = [self.artefacts.function(n) for n in names]
         with self._lock:
-            return tuple(self._dynamics.setdefault(n, f) for n, f in zip(names, fns))
+            return tuple(self._externals.setdefault(n, f) for n, f in zip(names, fns))
 
 
 _lock = threading.Lock()

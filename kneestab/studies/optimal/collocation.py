@@ -54,22 +54,29 @@ JURY = 4
 _IDENTITY = cvodes.IDENTITY_2
 
 
-def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(tau, C, D)`` of Gauss-Legendre collocation: the points ``tau`` in (0, 1); with
-    ``l_r`` the Lagrange polynomials on ``(0, tau_1, .., tau_d)``, ``C[r, j] = l_r'(tau_j)``
-    (columns j = 1..d) and ``D[r] = l_r(1)``."""
+def _lagrange(degree: int = DEGREE) -> tuple[np.ndarray, list]:
+    """The nodes ``(0, tau_1, .., tau_d)`` of Gauss-Legendre collocation and the Lagrange
+    polynomials ``l_r`` on them (``numpy.poly1d``)."""
     import casadi as ca
-    tau = np.array(ca.collocation_points(degree, "legendre"))
-    nodes = np.r_[0.0, tau]
-    C, D = np.zeros((degree + 1, degree + 1)), np.zeros(degree + 1)
+    nodes = np.r_[0.0, ca.collocation_points(degree, "legendre")]
+    basis = []
     for r in range(degree + 1):
         poly = np.poly1d([1.0])
         for k in range(degree + 1):
             if k != r:
                 poly *= np.poly1d([1.0, -nodes[k]]) / (nodes[r] - nodes[k])
-        D[r] = poly(1.0)
-        C[r] = np.polyder(poly)(nodes)
-    return tau, C, D
+        basis.append(poly)
+    return nodes, basis
+
+
+def legendre(degree: int = DEGREE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(tau, C, D)`` of Gauss-Legendre collocation: the points ``tau`` in (0, 1); with
+    ``l_r`` the Lagrange polynomials on ``(0, tau_1, .., tau_d)``, ``C[r, j] = l_r'(tau_j)``
+    (columns j = 1..d) and ``D[r] = l_r(1)``."""
+    nodes, basis = _lagrange(degree)
+    C = np.array([np.polyder(poly)(nodes) for poly in basis])
+    D = np.array([poly(1.0) for poly in basis])
+    return nodes[1:], C, D
 
 
 def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
@@ -84,13 +91,13 @@ def mesh(t: np.ndarray, dt: float, cuts=()) -> tuple[np.ndarray, np.ndarray]:
 
 
 def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray, *,
-                   motion=None, steps: int = 40) -> np.ndarray:
+                   motion=None) -> np.ndarray:
     """Times at which a muscle length crosses a corner of its trapezoid, or V changes sign
     (the force-velocity relation's second derivative jumps), along a motion with ``X``, ``V``
     at the increasing ``times``: linear between them or, with ``motion(times) -> (X, V)``,
-    its roots refined by the Illinois method in the interval that brackets each (linear
-    interpolation alone is second order: a cut that far off a jump of A leaves an error of
-    the jump times the offset in Phi)."""
+    its roots in the interval that brackets each (``scipy.optimize.elementwise.find_root``;
+    linear interpolation alone is second order: a cut that far off a jump of A leaves an
+    error of the jump times the offset in Phi)."""
     params = model.params
     corners = [(muscle, corner(params)) for muscle in MUSCLES
                if has_trapezoid(params, muscle) for _, corner in force_length_corners(muscle)]
@@ -104,24 +111,15 @@ def crossing_times(model, times: np.ndarray, X: np.ndarray, V: np.ndarray, *,
 
     d = distances(X, V)
     which, i = np.nonzero(np.sign(d[:, :-1]) != np.sign(d[:, 1:]))
-    lo, hi, d_lo, d_hi = times[i], times[i + 1], d[which, i], d[which, i + 1]
-    root = lo + (hi - lo) * d_lo / (d_lo - d_hi)
-    if motion is not None and root.size:
-        side = np.zeros(root.size)   # which end the last step replaced: -1 lo, +1 hi
-        for _ in range(steps):   # Illinois: regula falsi, halving an end kept twice
-            d = distances(*motion(root))[which, np.arange(root.size)]
-            right = np.sign(d) == np.sign(d_lo)   # the root is right of this point
-            d_hi = np.where(right & (side == -1), 0.5 * d_hi, d_hi)
-            d_lo = np.where(~right & (side == 1), 0.5 * d_lo, d_lo)
-            lo, d_lo = np.where(right, root, lo), np.where(right, d, d_lo)
-            hi, d_hi = np.where(right, hi, root), np.where(right, d_hi, d)
-            side = np.where(right, -1, 1)
-            new = np.where(d == 0, root, lo + (hi - lo) * d_lo / (d_lo - d_hi))
-            settled = np.all(np.abs(new - root) <= 1e-15 * np.abs(times).max())
-            root = new
-            if settled:
-                break
-    return np.sort(root)
+    if motion is None or not which.size:
+        return np.sort(times[i] + (times[i + 1] - times[i]) * d[which, i] /
+                       (d[which, i] - d[which, i + 1]))
+    from scipy.optimize.elementwise import find_root
+
+    def distance(time, switch):   # each root's own switch, at its trial times
+        return distances(*motion(time))[switch, np.arange(time.size)]
+
+    return np.sort(find_root(distance, (times[i], times[i + 1]), args=(which,)).x)
 
 
 def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
@@ -144,8 +142,8 @@ def _block_diagonal(blocks, local, offset: int, rows: int, columns: int):
 class CollocationProblem:
     """The NLP in IPOPT's terms (``nlp``, bounds, ``options`` with the assembled Jacobian
     and Hessian), its layout and how to start and read it; ``x0`` the initial vector, whose
-    collocation points fix the ``modes`` (one column per point) at which the NLP holds the
-    branches of the piecewise laws."""
+    collocation points fix the modes at which the NLP holds the branches of the piecewise
+    laws."""
     samples: int
     knots: int
     intervals: int
@@ -161,7 +159,6 @@ class CollocationProblem:
     lbg: np.ndarray | None = None
     ubg: np.ndarray | None = None
     x0: np.ndarray | None = None
-    modes: np.ndarray | None = None
 
     @property
     def mesh_times(self) -> np.ndarray:
@@ -246,21 +243,14 @@ class CollocationProblem:
         interval's start and its points."""
         x = np.asarray(x, dtype=float).ravel()
         times = np.asarray(times, dtype=float).ravel()
-        tau = legendre()[0]
-        d, N = tau.size, self.intervals
+        d, N = DEGREE, self.intervals
         M = x[self._mesh_at:self._points_at].reshape(N, STATE).T
         Z = x[self._points_at:].reshape(-1, POINT).T[:STATE]
         begin = np.c_[np.r_[x[self.knots:self.knots + 2], _IDENTITY], M[:, :N - 1]]
         k = np.clip(np.searchsorted(self.mesh_starts, times, side="right") - 1, 0, N - 1)
         theta = (times - self.mesh_starts[k]) / self.mesh_lengths[k]
-        nodes = np.r_[0.0, tau]
-        out = np.zeros((STATE, times.size))
-        for r in range(d + 1):   # Lagrange polynomial r on the nodes, at theta
-            weight = np.prod([(theta - nodes[q]) / (nodes[r] - nodes[q])
-                              for q in range(d + 1) if q != r], axis=0)
-            value = begin[:, k] if r == 0 else Z[:, d * k + r - 1]
-            out += weight * value
-        return out
+        values = [begin[:, k]] + [Z[:, d * k + r] for r in range(d)]   # at the nodes
+        return sum(poly(theta) * value for poly, value in zip(_lagrange()[1], values))
 
     def _vector(self, w, s, states) -> np.ndarray:
         """The NLP vector of knot values ``w``, orbit start ``s`` and the ``states`` at the
@@ -395,4 +385,4 @@ def collocation_problem(cyc, P: np.ndarray, bound: float, reach: np.ndarray, ini
     lbx[K + 2:at:STATE], ubx[K + 2:at:STATE] = lo, hi
     lbx[at::POINT], ubx[at::POINT] = lo, hi
     return replace(layout, nlp={"x": x, "f": f, "g": g}, options=options, lbx=lbx, ubx=ubx,
-                   lbg=lbg, ubg=ubg, x0=x0, modes=np.asarray(held))
+                   lbg=lbg, ubg=ubg, x0=x0)

@@ -87,9 +87,10 @@ def solve(nlp: dict, x0, lbx, ubx, lbg, ubg, ipopt: dict, progress: ProgressFn |
           functions: dict | None = None, multipliers=None):
     """Run IPOPT; returns (x, f, stats, seconds, history, multipliers): ``history`` the
     (iteration, objective, infeasibility) of every iteration when ``progress`` is given, else
-    empty; ``multipliers`` (lam_g, lam_x) of the solution. ``multipliers`` given: IPOPT's
-    initial ones (with its option ``warm_start_init_point``). ``functions``: nlpsol's own derivative functions
-    (``jac_g``, ``hess_lag``) instead of those CasADi would derive from ``nlp``."""
+    empty; ``multipliers`` (lam_g, lam_x) of the solution. Given, ``multipliers`` are IPOPT's
+    initial ones (with its option ``warm_start_init_point``). ``functions``: nlpsol's own
+    derivative functions (``jac_g``, ``hess_lag``) instead of those CasADi would derive from
+    ``nlp``."""
     import casadi as ca
     nx, ng = nlp["x"].numel(), nlp["g"].numel()
     opts = {"print_time": False, "ipopt": {**_IPOPT_QUIET, **ipopt}, **(functions or {})}
